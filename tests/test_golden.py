@@ -21,7 +21,9 @@ pytestmark = pytest.mark.slow
 
 
 def _recorder():
-    spec = importlib.util.spec_from_file_location("record_golden", ROOT / "tools" / "record_golden.py")
+    spec = importlib.util.spec_from_file_location(
+        "record_golden", ROOT / "tools" / "record_golden.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
