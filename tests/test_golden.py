@@ -40,7 +40,7 @@ def _differences(expected, actual, where: str) -> list[str]:
         return out
     if isinstance(expected, list) and isinstance(actual, list) and len(expected) == len(actual):
         out = []
-        for i, (e, a) in enumerate(zip(expected, actual)):
+        for i, (e, a) in enumerate(zip(expected, actual, strict=True)):
             out += _differences(e, a, f"{where}[{i}]")
         return out
     if isinstance(expected, float) and isinstance(actual, (int, float)):
