@@ -57,13 +57,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from mmqp.build import build
 from mmqp.dynamic import Compensator
 from mmqp.kinematic import KinematicController
 from mmqp.limits import Limits
 from mmqp.resolve import PseudoInverse
 from mmqp.resolve.qp import NoSolutionFound, WeightedQP
 from mmqp.scenario import DEFAULT_LIMITS, LIMIT_FAMILIES
-from mmqp.sim import build_simulation
 
 from .common import interleaved, timing_stats
 from .states import BenchStates
@@ -103,10 +103,10 @@ def stage_controllers(states: BenchStates) -> dict[str, KinematicController]:
     """
     scenario = states.sim.scenario.replace(plant="kinematic")
     return {
-        "pinv": build_simulation(
+        "pinv": build(
             scenario.replace(resolver="pinv", limits=DEFAULT_LIMITS, fallback="raise")
         ).controller,
-        "qp": build_simulation(
+        "qp": build(
             scenario.replace(resolver="qp", limits=LIMIT_FAMILIES, fallback="slack")
         ).controller,
     }

@@ -23,10 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from mmqp.build import Simulation, build
 from mmqp.path import PathSample
 from mmqp.run import Run
 from mmqp.scenario import LIMIT_FAMILIES, Scenario
-from mmqp.sim import Simulation, build_simulation, simulate
+from mmqp.sim import simulate
 
 __all__ = ["BenchStates", "bench_scenario", "real_run_states", "require_completed"]
 
@@ -115,7 +116,7 @@ def real_run_states(robot: str, target: int, distance: float = DISTANCE) -> Benc
         KeyboardInterrupt: Ctrl-C during the run.
         RuntimeError: The run did not complete, or logged fewer than two ticks.
     """
-    sim = build_simulation(bench_scenario(robot, distance))
+    sim = build(bench_scenario(robot, distance))
     run = require_completed(simulate(sim), f"the {robot} run the states come from")
     model = sim.robot.model
     q_run, vc_run, v0_run, s_run = run["q"], run["v_c"], run["v0"], run["s_d"]

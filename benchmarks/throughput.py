@@ -15,8 +15,9 @@ from __future__ import annotations
 import tempfile
 import time
 
+from mmqp.build import build
 from mmqp.scenario import Scenario
-from mmqp.sim import build_simulation, simulate
+from mmqp.sim import simulate
 
 from .states import require_completed
 
@@ -28,7 +29,7 @@ TARGET_DYNAMIC_REAL_TIME = 50.0
 
 def measure_simulation(plant: str, distance: float, robot: str = "paper") -> dict:
     """Simulate the defaults on ``plant`` (``kinematic`` or ``dynamic``) over ``distance`` m."""
-    sim = build_simulation(Scenario(robot=robot, plant=plant, distance=distance))
+    sim = build(Scenario(robot=robot, plant=plant, distance=distance))
     start = time.perf_counter()
     run = simulate(sim)
     wall = time.perf_counter() - start

@@ -1,8 +1,22 @@
-"""mmqp: energy-aware redundancy resolution for mobile manipulators."""
+"""mmqp: energy-aware redundancy resolution for mobile manipulators.
+
+The names a user needs, importable from the package itself::
+
+    import mmqp
+
+    run = mmqp.simulate(mmqp.Scenario(path="chair", distance=30.0))
+    mmqp.save_run(run, "runs/chair")
+
+Everything but the errors is imported on first use (PEP 562), so ``import
+mmqp`` loads neither Pinocchio nor a QP backend until a name that needs them
+is used.
+"""
 
 from __future__ import annotations
 
+import importlib
 import logging
+from typing import TYPE_CHECKING, Any
 
 from .errors import (
     ActuatorError,
@@ -22,17 +36,105 @@ __version__ = "0.1.0"
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
+#: Public name -> the module that defines it (imported on first use).
+_LAZY = {
+    "PLANTS": "tracking",
+    "RESOLVERS": "resolve",
+    "ROBOTS": "robot",
+    "SECONDARIES": "secondary",
+    "SPEED_LAWS": "speed",
+    "Bounds": "resolve.base",
+    "Path": "path",
+    "PseudoInverse": "resolve.pseudoinverse",
+    "Resolution": "resolve.base",
+    "Resolver": "resolve.base",
+    "Robot": "robot",
+    "RobotSpec": "robot",
+    "Run": "run",
+    "Scenario": "scenario",
+    "SpeedLaw": "speed",
+    "Secondary": "secondary",
+    "Simulation": "build",
+    "Status": "resolve.base",
+    "WeightedQP": "resolve.qp",
+    "build": "build",
+    "load_path": "presets",
+    "load_robot": "robot",
+    "load_run": "io",
+    "load_scenario": "config",
+    "preset": "presets",
+    "save_run": "io",
+    "simulate": "sim",
+}
+
+if TYPE_CHECKING:
+    from .build import Simulation, build
+    from .config import load_scenario
+    from .io import load_run, save_run
+    from .path import Path
+    from .presets import load_path, preset
+    from .resolve import RESOLVERS
+    from .resolve.base import Bounds, Resolution, Resolver, Status
+    from .resolve.pseudoinverse import PseudoInverse
+    from .resolve.qp import WeightedQP
+    from .robot import ROBOTS, Robot, RobotSpec, load_robot
+    from .run import Run
+    from .scenario import Scenario
+    from .secondary import SECONDARIES, Secondary
+    from .sim import simulate
+    from .speed import SPEED_LAWS, SpeedLaw
+    from .tracking import PLANTS
+
 __all__ = [
+    "PLANTS",
+    "RESOLVERS",
+    "ROBOTS",
+    "SECONDARIES",
+    "SPEED_LAWS",
     "ActuatorError",
+    "Bounds",
     "ConfigError",
     "FrameNotFoundError",
     "MmqpError",
     "ParameterError",
+    "Path",
     "PathError",
     "PresetNotFoundError",
+    "PseudoInverse",
+    "Resolution",
+    "Resolver",
+    "Robot",
     "RobotModelError",
+    "RobotSpec",
+    "Run",
     "RunFileError",
+    "Scenario",
+    "Secondary",
+    "Simulation",
     "SimulationError",
+    "SpeedLaw",
+    "Status",
     "UnreachablePathError",
+    "WeightedQP",
     "__version__",
+    "build",
+    "load_path",
+    "load_robot",
+    "load_run",
+    "load_scenario",
+    "preset",
+    "save_run",
+    "simulate",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -66,7 +66,6 @@ table), wrong types, and out-of-range values (the Scenario's own checks).
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import re
 import sys
@@ -76,17 +75,8 @@ from types import MappingProxyType
 from typing import Any
 
 from .errors import ConfigError
-from .plant import GROUND_MODELS
-from .resolve.qp import FALLBACKS
-from .scenario import (
-    LIMIT_FAMILIES,
-    PLANT_NAMES,
-    RESOLVER_NAMES,
-    WEIGHT_NAMES,
-    Scenario,
-)
-from .secondary import SECONDARY_NAMES
-from .speed import SPEED_LAW_NAMES
+from .options import NONE_VALUE, convert
+from .scenario import OPTIONS, Scenario
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -98,6 +88,7 @@ __all__ = [
     "SCENARIO_KEYS",
     "SECTIONS",
     "check_value",
+    "compose_scenario",
     "load_scenario",
     "load_scenario_fields",
     "parse_scenario_fields",
@@ -107,114 +98,31 @@ __all__ = [
 ]
 
 #: The Scenario's field names (the flat layout's keys).
-SCENARIO_KEYS = tuple(f.name for f in dataclasses.fields(Scenario))
+SCENARIO_KEYS = tuple(OPTIONS)
 
-_SECTION_KEYS = {
-    "robot": {"name": "robot"},
-    "path": {"preset": "path", "file": "path"},
-    "run": {"distance": "distance", "duration": "duration"},
-    "speed": {"law": "speed_law", "v_max": "v_max", "k": "k"},
-    "controller": {
-        "T0": "T0",
-        "gains": "gains",
-        "secondary": "secondary",
-        "damping": "damping",
-        "saturate": "saturate",
-    },
-    "resolver": {
-        "kind": "resolver",
-        "solver": "solver",
-        "weights": "weights",
-        "platform_weight": "platform_weight",
-        "limits": "limits",
-        "slack": "slack",
-        "fallback": "fallback",
-    },
-    "plant": {
-        "kind": "plant",
-        "compensation": "compensation",
-        "W_v": "W_v",
-        "ground": "ground",
-        "regeneration": "regeneration",
-        "mass_scale": "mass_scale",
-        "disturbance": "disturbance",
-        "seed": "seed",
-    },
-}
 
-#: Table layout: table name -> (TOML key -> Scenario field), read-only.
+def _sections() -> dict[str, dict[str, str]]:
+    sections: dict[str, dict[str, str]] = {}
+    for field, option in OPTIONS.items():
+        table = sections.setdefault(option.section, {})
+        for key in (option.key, *option.also):
+            table[key] = field
+    return sections
+
+
+#: Table layout: table name -> (TOML key -> Scenario field), read-only; generated
+#: from each field's :class:`~mmqp.options.Option`.
 SECTIONS: Mapping[str, Mapping[str, str]] = MappingProxyType(
-    {name: MappingProxyType(keys) for name, keys in _SECTION_KEYS.items()}
+    {name: MappingProxyType(keys) for name, keys in _sections().items()}
 )
-
-#: The string that clears ``distance`` or ``duration`` (TOML has no null).
-NONE_VALUE = "none"
-
-# field -> (kind, what is accepted). Kinds: str, choice, number, int, bool, gains,
-# limits, length (a number or "none").
-_FIELD_RULES: dict[str, tuple[str, Any]] = {
-    "robot": ("str", "a robot name (paper, tiago)"),
-    "path": ("str", "a path preset name or a CSV/NPY file"),
-    "speed_law": ("choice", SPEED_LAW_NAMES),
-    "v_max": ("number", "a number > 0 [m/s]"),
-    "k": ("number", "a number >= 0"),
-    "distance": ("length", f'a number > 0 [m] or "{NONE_VALUE}"'),
-    "duration": ("length", f'a number > 0 [s] or "{NONE_VALUE}"'),
-    "T0": ("number", "a number > 0 [s]"),
-    "gains": ("gains", "a list of 3 numbers, each in (0, 1)"),
-    "resolver": ("choice", RESOLVER_NAMES),
-    "solver": ("str", "the name of an installed qpsolvers backend"),
-    "weights": ("choice", WEIGHT_NAMES),
-    "platform_weight": ("number", "a number > 0"),
-    "limits": ("limits", LIMIT_FAMILIES),
-    "slack": ("bool", "true or false"),
-    "fallback": ("choice", FALLBACKS),
-    "plant": ("choice", PLANT_NAMES),
-    "compensation": ("bool", "true or false"),
-    "W_v": ("number", "a number in (0, 1)"),
-    "ground": ("choice", GROUND_MODELS),
-    "regeneration": ("number", "a number in [0, 1]"),
-    "mass_scale": ("number", "a number > 0"),
-    "disturbance": ("number", "a number >= 0 [N or N·m]"),
-    "seed": ("int", "an integer >= 0"),
-    "secondary": ("choice", SECONDARY_NAMES),
-    "damping": ("number", "a number >= 0"),
-    "saturate": ("bool", "true or false"),
-}
-
-_TYPE_NAMES = {
-    bool: "boolean",
-    int: "integer",
-    float: "float",
-    str: "string",
-    list: "array",
-    dict: "table",
-}
-
-
-def _type_name(value: Any) -> str:
-    return _TYPE_NAMES.get(type(value), type(value).__name__)
-
-
-def _accepted_text(field: str) -> str:
-    kind, accepted = _FIELD_RULES[field]
-    if kind == "choice":
-        return "one of " + ", ".join(accepted)
-    if kind == "limits":
-        return f'a list of any of {", ".join(accepted)} (or "{NONE_VALUE}")'
-    return accepted
 
 
 def check_value(field: str, value: Any, where: str = "", name: str | None = None) -> Any:
-    """Check the TOML type of one Scenario field's value; return it as the Scenario takes it.
-
-    Ranges and combinations are left to :class:`~mmqp.scenario.Scenario`; this checks
-    what TOML can get wrong: a string where a number belongs, a number for a flag,
-    a name outside the accepted ones.
+    """Check one Scenario field's value; return it as the Scenario takes it.
 
     Args:
         field: A Scenario field name (one of :data:`SCENARIO_KEYS`).
-        value: The value as parsed from TOML.
+        value: The value as parsed from TOML (or given in Python).
         where: Prefix of the error message (file, line and table).
         name: The key as written in the file (default: ``field``).
 
@@ -222,72 +130,14 @@ def check_value(field: str, value: Any, where: str = "", name: str | None = None
         The value, converted (``"none"`` → None, lists → tuples).
 
     Raises:
-        ConfigError: The field is unknown or the value has the wrong type or name.
+        ConfigError: The field is unknown, or the value has the wrong type or is
+            outside what the field accepts.
     """
-    if field not in _FIELD_RULES:
+    if field not in OPTIONS:
         raise ConfigError(
-            f"{where}unknown scenario key {field!r}; accepted keys: {', '.join(SCENARIO_KEYS)}"
+            f"{where}scenario key {field!r} is not accepted; accepted: {', '.join(SCENARIO_KEYS)}"
         )
-    kind, options = _FIELD_RULES[field]
-    accepted = _accepted_text(field)
-    label = name or field
-
-    def wrong() -> ConfigError:
-        return ConfigError(
-            f"{where}{label} = {value!r} has type {_type_name(value)}; accepted: {accepted}"
-        )
-
-    if kind in ("str", "choice"):
-        if not isinstance(value, str):
-            raise wrong()
-        if kind == "choice" and value not in options:
-            raise ConfigError(f"{where}{label} = {value!r} is not accepted; accepted: {accepted}")
-        return value
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise wrong()
-        return value
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise wrong()
-        return value
-    if kind == "number":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise wrong()
-        return float(value)
-    if kind == "length":
-        if isinstance(value, str):
-            if value.strip().lower() == NONE_VALUE:
-                return None
-            raise ConfigError(f"{where}{label} = {value!r} is not accepted; accepted: {accepted}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise wrong()
-        return float(value)
-    if kind == "gains":
-        if not isinstance(value, (list, tuple)) or len(value) != 3:
-            raise wrong()
-        for g in value:
-            if isinstance(g, bool) or not isinstance(g, (int, float)):
-                raise ConfigError(
-                    f"{where}{label} = {value!r} holds {g!r} of type {_type_name(g)}; "
-                    f"accepted: {accepted}"
-                )
-        return tuple(float(g) for g in value)
-    # limits
-    if isinstance(value, str):
-        value_list = [value]
-    elif isinstance(value, (list, tuple)):
-        value_list = list(value)
-    else:
-        raise wrong()
-    if value_list == [NONE_VALUE]:
-        return ()
-    for family in value_list:
-        if not isinstance(family, str) or family not in LIMIT_FAMILIES:
-            raise ConfigError(
-                f"{where}{label} = {value!r}: {family!r} is not accepted; accepted: {accepted}"
-            )
-    return tuple(value_list)
+    return convert(OPTIONS[field], name or field, value, where)
 
 
 def read_toml(path: str | os.PathLike[str]) -> tuple[dict[str, Any], str]:
@@ -394,7 +244,7 @@ def parse_scenario_fields(
                 line = _header_line(text, section)
                 where = f"{origin}:{line}: " if line is not None else f"{origin}: "
                 raise ConfigError(
-                    f"{where}unknown table [{section}]; accepted tables: "
+                    f"{where}table [{section}] is not accepted; accepted: the tables "
                     f"{', '.join(SECTIONS)} (or the flat keys {', '.join(SCENARIO_KEYS)})"
                 )
             mapping = SECTIONS[key]
@@ -402,7 +252,7 @@ def parse_scenario_fields(
                 where = _where(origin, text, section, sub)
                 if sub not in mapping:
                     raise ConfigError(
-                        f"{where}unknown key {sub!r}; accepted keys in [{section}]: "
+                        f"{where}key {sub!r} is not accepted; accepted in [{section}]: "
                         f"{', '.join(mapping)}"
                     )
                 field = mapping[sub]
@@ -413,7 +263,7 @@ def parse_scenario_fields(
             where = _where(origin, text, table, key)
             if key not in SCENARIO_KEYS:
                 raise ConfigError(
-                    f"{where}unknown key {key!r}; accepted keys: {', '.join(SCENARIO_KEYS)} "
+                    f"{where}key {key!r} is not accepted; accepted: {', '.join(SCENARIO_KEYS)} "
                     f"(flat), or the tables {', '.join(f'[{s}]' for s in SECTIONS)}"
                 )
             _set(fields, given_at, key, value, key, where)
@@ -544,3 +394,29 @@ def load_scenario(path: str | os.PathLike[str], *, base: Scenario | None = None)
     if base is not None:
         fields = {**base.to_dict(), **fields}
     return _build(fields, origin, text)
+
+
+def compose_scenario(
+    config: str | os.PathLike[str] | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    base: Scenario | None = None,
+) -> Scenario:
+    """Return the scenario of defaults < a scenario file < explicit overrides.
+
+    The one place where the precedence of ``mmqp run``, ``mmqp compare`` and
+    sweeps is decided.
+
+    Args:
+        config: A scenario file (TOML), or None.
+        overrides: Fields set explicitly (flags typed on the command line).
+        base: The defaults (default: ``Scenario()``).
+
+    Raises:
+        ConfigError: A bad file or a bad value (naming the file and line, or the field).
+    """
+    fields: dict[str, Any] = dict((base or Scenario()).to_dict())
+    if config is not None:
+        fields.update(load_scenario_fields(config))
+    fields.update(overrides or {})
+    return Scenario.from_dict(fields)

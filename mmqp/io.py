@@ -28,8 +28,9 @@ from typing import IO, Any
 
 import numpy as np
 
+from .columns import RUN_ARRAYS, csv_table
 from .errors import RunFileError
-from .run import RUN_ARRAYS, Run, RunSummary
+from .run import Run, RunSummary
 
 __all__ = [
     "RUN_FORMAT",
@@ -112,27 +113,9 @@ def save_run(run: Run, folder: str | os.PathLike[str]) -> FilePath:
 
 
 def _write_csv(run: Run, f: IO[str]) -> None:
-    a = run.arrays
-    n = a["v_c"].shape[1]
-    err = np.linalg.norm(a["h_d"] - a["h"], axis=1)
-    columns: dict[str, np.ndarray] = {
-        "t_s": a["t"],
-        "s_d_m": a["s_d"],
-        "h_x_m": a["h"][:, 0], "h_y_m": a["h"][:, 1], "h_z_m": a["h"][:, 2],
-        "hd_x_m": a["h_d"][:, 0], "hd_y_m": a["h_d"][:, 1], "hd_z_m": a["h_d"][:, 2],
-        "error_m": err,
-        "curvature_1_per_m": a["curvature"],
-        "v_d_m_per_s": a["v_d"],
-        "base_x_m": a["base"][:, 0], "base_y_m": a["base"][:, 1], "base_theta_rad": a["base"][:, 2],
-        "u_m_per_s": a["v_c"][:, 0], "omega_rad_per_s": a["v_c"][:, 1],
-    }  # fmt: skip
-    for i in range(2, n):
-        columns[f"qdot{i - 1}_rad_per_s"] = a["v_c"][:, i]
-    columns["w"] = a["w"]
-    columns["solve_time_s"] = a["solve_time"]
+    headers, table = csv_table(run.arrays)
     writer = csv.writer(f)
-    writer.writerow(list(columns))
-    table = np.column_stack(list(columns.values()))
+    writer.writerow(headers)
     writer.writerows(table.tolist())
 
 

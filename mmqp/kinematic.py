@@ -19,17 +19,19 @@ servos sustains with position, velocity and current read back every tick.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from .errors import ParameterError
-from .limits import Limits
-from .path import Path, PathSample
-from .resolve import Bounds, Resolution, Resolver
-from .robot import Robot
-from .secondary import Secondary
-from .speed import SpeedLaw
+
+if TYPE_CHECKING:
+    from .limits import Limits
+    from .path import Path, PathSample
+    from .resolve import Bounds, Resolution, Resolver
+    from .robot import Robot
+    from .secondary import Secondary
+    from .speed import SpeedLaw
 
 __all__ = [
     "DEFAULT_GAINS",

@@ -68,24 +68,35 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from .actuators import ActuatorTable, load_actuator_table
+from .checks import check_flag
 from .errors import ActuatorError, ParameterError
 from .resolve import Bounds
-from .robot import Robot
 from .weights import robot_actuators
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 __all__ = [
     "ACCEL_RISE_TIME",
     "ACCEL_SAMPLES",
     "ACCEL_SEED",
     "ACCEL_TORQUE_SHARE",
+    "DEFAULT_FAMILIES",
+    "LIMIT_FAMILIES",
     "Limits",
     "default_accel_limit",
 ]
+
+#: The bound families, in the order they are listed and applied.
+LIMIT_FAMILIES = ("velocity", "position", "acceleration")
+
+#: Families on by default: actuator speeds and joint ranges.
+DEFAULT_FAMILIES = ("velocity", "position")
 
 #: Fraction of each motor's continuous torque budgeted for acceleration.
 ACCEL_TORQUE_SHARE = 0.5
@@ -119,6 +130,8 @@ def _largest_mass_diagonal(robot: Robot) -> np.ndarray:
     The model's armature (rotor inertias a Robot may carry) is zeroed on a copy of
     the model, so the rotor terms come from the actuator table alone, once.
     """
+    import pinocchio as pin
+
     model = pin.Model(robot.model)
     model.armature[:] = 0.0
     data = model.createData()
@@ -174,8 +187,7 @@ def default_accel_limit(robot: Robot, table: ActuatorTable | None = None) -> np.
 
 
 def _check_flag(key: str, value: object) -> None:
-    if not isinstance(value, bool):
-        raise ParameterError(f"Limits.{key} = {value!r} is not accepted; it must be True or False")
+    check_flag(f"Limits.{key}", value)
 
 
 @dataclass(frozen=True, eq=False)

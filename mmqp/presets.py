@@ -42,6 +42,7 @@ __all__ = [
     "PRESET_DOCS",
     "PRESET_NAMES",
     "PresetInfo",
+    "load_path",
     "preset",
     "preset_info",
 ]
@@ -461,3 +462,12 @@ def preset(name: str, *, points: int | None = None) -> Path:
             f"preset {name!r} needs an integer number of points >= {minimum}; got {n!r}"
         )
     return Path.from_points(builder(int(n)), closed=info.closed, name=name)
+
+
+def load_path(spec: str) -> Path:
+    """Return the preset named ``spec``, or the point set in the file ``spec``."""
+    if spec in PRESET_NAMES:
+        return preset(spec)
+    if spec.lower().endswith((".csv", ".npy", ".txt")):
+        return Path.from_file(spec)
+    return preset(spec)  # raises PresetNotFoundError listing the presets

@@ -1,28 +1,8 @@
 """A Run: everything one simulation logged, and its summary.
 
-Arrays (one row per control tick k, K ticks):
-
-=================  ==========  =====================================================
-key                shape       meaning
-=================  ==========  =====================================================
-``t``              (K,)        time [s]
-``q``              (K, nq)     Pinocchio configuration (planar base: x, y, cos θ, sin θ)
-``v_c``            (K, n)      commanded velocity [u m/s, ω rad/s, arm rad/s]
-``v``              (K, n)      velocity the robot had over the tick (= v_c when kinematic)
-``v0``             (K, n)      secondary velocity
-``h``              (K, 3)      end-effector position [m]
-``h_d``            (K, 3)      nearest path point [m]
-``s_d``            (K,)        arc length of h_d, unwrapped [m]
-``curvature``      (K,)        Γ_xyz at h_d [1/m]
-``v_d``            (K,)        desired speed [m/s]
-``base``           (K, 3)      base pose x [m], y [m], θ [rad] (θ unwrapped)
-``w``              (K,)        manipulability of the whole robot (eq. 12)
-``w_arm``          (K,)        manipulability of the arm alone
-``solve_time``     (K,)        resolver wall time [s]
-``active``         (K, n)      True where a bound limited the command
-``slack``          (K, 3)      task slack σ of the QP (J v + σ = b) [m/s]; 0 otherwise
-``status``         (K,)        resolver status code (``mmqp.sim.STATUS_CODES``)
-=================  ==========  =====================================================
+Arrays: one row per control tick k (K ticks), the columns of
+:data:`mmqp.columns.COLUMNS` (``mmqp.columns.markdown_table()`` lists them
+with shapes, units and meaning).
 """
 
 from __future__ import annotations
@@ -33,19 +13,16 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RUN_ARRAYS", "Run", "RunSummary", "summarize"]
+from .columns import RUN_ARRAYS
+from .resolve.base import Status
 
-#: The arrays every Run holds.
-RUN_ARRAYS = (
-    "t", "q", "v_c", "v", "v0", "h", "h_d", "s_d", "curvature", "v_d", "base",
-    "w", "w_arm", "solve_time", "active", "slack", "status",
-)  # fmt: skip
+__all__ = ["RUN_ARRAYS", "Run", "RunSummary", "summarize"]
 
 #: Slack above which a tick counts as using it [m/s].
 SLACK_TICK_TOLERANCE = 1e-4
 
 #: Status codes of ticks where the QP fell back (slack retry or pseudo-inverse).
-FALLBACK_CODES = (4, 5)
+FALLBACK_CODES = Status.fallback_codes()
 
 
 @dataclass(frozen=True)

@@ -1,87 +1,75 @@
 """A Scenario: every choice of one simulation, as plain values.
 
 A :class:`Scenario` names the robot, the path, the speed law, the resolver and
-its weights, the secondary objective, the gains, T0 and how far to run. It is a
-frozen value that round-trips through a dict (JSON/TOML), so a Run can record
-exactly what produced it. Building the objects it names (robot, path,
-controller) happens in :mod:`mmqp.sim`.
+its weights, the secondary objective, the gains, T0, the plant and how far to
+run. It is a frozen value that round-trips through a dict (JSON/TOML), so a Run
+records exactly what produced it. :mod:`mmqp.build` turns it into the objects
+of a simulation.
+
+Each field carries its :class:`~mmqp.options.Option` (TOML table and key, flag,
+help, unit, what it accepts) in its dataclass metadata: the checks below, the
+TOML rules of :mod:`mmqp.config` and the flags of ``mmqp run`` are generated
+from it. The names a field accepts come from the registries of
+:mod:`mmqp.speed`, :mod:`mmqp.secondary`, :mod:`mmqp.resolve` and
+:mod:`mmqp.tracking`, so a registered kind is accepted everywhere. This module
+imports no heavy dependency (no Pinocchio, SciPy or QP backend).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 from .errors import ConfigError
-from .kinematic import DEFAULT_GAINS, DEFAULT_T0, check_gains
-from .plant import GROUND_MODELS
-from .resolve.qp import DEFAULT_BACKEND, FALLBACKS
-from .secondary import SECONDARY_NAMES
-from .speed import SPEED_LAW_NAMES
+from .kinematic import DEFAULT_GAINS, DEFAULT_T0
+from .limits import DEFAULT_FAMILIES, LIMIT_FAMILIES
+from .options import Option, convert
+from .resolve import DEFAULT_BACKEND, FALLBACKS, RESOLVERS
+from .secondary import SECONDARIES
+from .speed import SPEED_LAWS
+from .tracking import PLANTS
 from .weights import DEFAULT_PLATFORM_WEIGHT, WEIGHTING_NAMES
 
-__all__ = [
-    "DEFAULT_LIMITS",
-    "GROUND_NAMES",
-    "LIMIT_FAMILIES",
-    "PLANT_NAMES",
-    "RESOLVER_NAMES",
-    "WEIGHT_NAMES",
-    "Scenario",
-]
+__all__ = ["DEFAULT_LIMITS", "LIMIT_FAMILIES", "OPTIONS", "Scenario"]
 
-#: Resolvers a scenario may name: the closed form of eq. (11) or its QP mirror.
-RESOLVER_NAMES = ("pinv", "qp")
+#: Bound families on by default (see :mod:`mmqp.limits`).
+DEFAULT_LIMITS = DEFAULT_FAMILIES
 
-#: Weightings of the resolver (see :mod:`mmqp.weights`).
-WEIGHT_NAMES = WEIGHTING_NAMES
 
-#: Cost ratio of platform to arm motion in the "platform" weighting (Remark 2:
-#: the platform motors draw up to four times the first two arm joints).
-PLATFORM_WEIGHT = DEFAULT_PLATFORM_WEIGHT
-
-#: Bound families (see :mod:`mmqp.limits`).
-LIMIT_FAMILIES = ("velocity", "position", "acceleration")
-
-#: Families on by default: actuator speeds and joint ranges.
-DEFAULT_LIMITS = ("velocity", "position")
-
-#: How the robot follows the command: the dynamic plant (metered) or perfectly.
-PLANT_NAMES = ("dynamic", "kinematic")
-
-#: Ground models of the dynamic plant (see :mod:`mmqp.plant`).
-GROUND_NAMES = GROUND_MODELS
+def _option(default: Any, **metadata: Any) -> Any:
+    return dataclasses.field(default=default, metadata={"option": Option(**metadata)})
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """One simulation's settings (SI units).
+    """One simulation's settings (SI units). Every field is checked on construction.
 
     Attributes:
-        robot: Robot name (``paper``, ``tiago``).
+        robot: Robot name (``mmqp robots`` lists them).
         path: Path preset name or the file of a point set (CSV/NPY).
-        speed_law: ``roc`` (v_max/(1 + k·tanh Γ)) or ``constant``.
+        speed_law: A registered speed law (``roc``: v_max/(1 + k·tanh Γ); ``constant``).
         v_max: Largest desired end-effector speed [m/s].
         k: Slow-down gain of the ROC law (dimensionless).
         distance: Progress along the path at which the run stops [m], or None.
         duration: Simulated time at which the run stops [s], or None.
         T0: Control period [s].
         gains: Error weights W_m (x, y, z), each in (0, 1).
-        resolver: ``pinv`` (eq. 11, saturated into the bounds) or ``qp`` (its
-            weighted QP mirror, bounds as constraints).
+        resolver: A registered resolver (``pinv``: eq. 11, saturated into the
+            bounds; ``qp``: its weighted QP mirror, bounds as constraints).
         solver: QP backend (any installed qpsolvers backend) for ``qp``.
         weights: ``identity`` (W = I), ``platform`` (platform motion
             ``platform_weight`` times costlier) or ``energy`` (W from the
-            actuator model; paper robot only).
+            actuator model).
         platform_weight: Cost ratio of platform to arm motion for ``platform``.
         limits: Bound families applied every tick: any of ``velocity``,
             ``position`` (joint ranges as rate bounds), ``acceleration``.
         slack: Give the QP a task slack (always feasible; σ is logged).
         fallback: What a QP failure does: ``raise``, ``slack`` or ``pinv``.
-        plant: ``dynamic`` (rigid-body dynamics, servo velocity loops, skid-steer
-            ground forces, energy meter) or ``kinematic`` (v = v_c, not metered).
+        plant: A registered plant (``dynamic``: rigid-body dynamics, servo
+            velocity loops, skid-steer ground forces, energy meter;
+            ``kinematic``: v = v_c, not metered).
         compensation: Use the dynamic compensation of eq. (24) (dynamic plant).
             Off by default: with the servos' fast velocity loops (≈ 8 ms against
             T0 = 50 ms) its Euler model under-predicts what the loops do in one
@@ -93,93 +81,129 @@ class Scenario:
         disturbance: Amplitude of seeded bounded disturbances on every coordinate
             [N or N·m] (0: none).
         seed: Seed of the disturbances.
-        secondary: ``paper`` (eq. 13), ``gradient`` (manipulability gradient)
-            or ``none`` (v0 = 0).
+        secondary: A registered secondary objective (``paper``: eq. 13;
+            ``gradient``: manipulability gradient; ``none``: v0 = 0).
         damping: Largest damped-least-squares λ near singularities (0: none).
         saturate: Scale commands into the velocity limits (the paper's saturation).
     """
 
-    robot: str = "paper"
-    path: str = "ellipse"
-    speed_law: str = "roc"
-    v_max: float = 0.5
-    k: float = 1.0
-    distance: float | None = 100.0
-    duration: float | None = None
-    T0: float = DEFAULT_T0
-    gains: tuple[float, float, float] = DEFAULT_GAINS
-    resolver: str = "pinv"
-    solver: str = DEFAULT_BACKEND
-    weights: str = "identity"
-    platform_weight: float = PLATFORM_WEIGHT
-    limits: tuple[str, ...] = DEFAULT_LIMITS
-    slack: bool = False
-    fallback: str = "raise"
-    plant: str = "dynamic"
-    compensation: bool = False
-    W_v: float = 0.5
-    ground: str = "kozlowski"
-    regeneration: float = 0.0
-    mass_scale: float = 1.0
-    disturbance: float = 0.0
-    seed: int = 0
-    secondary: str = "paper"
-    damping: float = 0.0
-    saturate: bool = True
+    robot: str = _option(
+        "paper", section="robot", key="name", kind="str", help="robot name (`mmqp robots`)",
+        accepted="a robot name (`mmqp robots` lists them)",
+    )  # fmt: skip
+    path: str = _option(
+        "ellipse", section="path", key="preset", also=("file",), kind="str",
+        help="path preset name, or a CSV/NPY file of x,y,z points [m]",
+        accepted="a path preset name (`mmqp presets`) or a CSV/NPY file",
+    )  # fmt: skip
+    speed_law: str = _option(
+        "roc", section="speed", key="law", kind="choice", choices=SPEED_LAWS,
+        help="speed law",
+    )  # fmt: skip
+    v_max: float = _option(
+        0.5, section="speed", key="v_max", unit="m/s", low=0.0, low_open=True,
+        help="largest speed",
+    )  # fmt: skip
+    k: float = _option(1.0, section="speed", key="k", low=0.0, help="ROC slow-down gain")
+    distance: float | None = _option(
+        100.0, section="run", key="distance", kind="length", unit="m", low=0.0, low_open=True,
+        help="stop after this progress along the path",
+    )  # fmt: skip
+    duration: float | None = _option(
+        None, section="run", key="duration", kind="length", unit="s", low=0.0, low_open=True,
+        help="stop after this time",
+    )  # fmt: skip
+    T0: float = _option(
+        DEFAULT_T0, section="controller", key="T0", unit="s", low=0.0, low_open=True,
+        flag="--T0", aliases=("--t0",), help="control period",
+    )  # fmt: skip
+    gains: tuple[float, float, float] = _option(
+        DEFAULT_GAINS, section="controller", key="gains", kind="vector", size=3, low=0.0,
+        high=1.0, low_open=True, high_open=True, metavar=("WX", "WY", "WZ"),
+        help="error weights W_m, each in (0, 1)",
+    )  # fmt: skip
+    resolver: str = _option(
+        "pinv", section="resolver", key="kind", kind="choice", choices=RESOLVERS,
+        help="resolver",
+    )  # fmt: skip
+    solver: str = _option(
+        DEFAULT_BACKEND, section="resolver", key="solver", kind="str",
+        accepted="the name of an installed qpsolvers backend",
+        help="QP backend for --resolver qp (any installed qpsolvers backend)",
+    )  # fmt: skip
+    weights: str = _option(
+        "identity", section="resolver", key="weights", kind="choice", choices=WEIGHTING_NAMES,
+        help="identity: W = I; platform: platform motion costlier than arm motion; "
+        "energy: W from the actuators' copper and friction losses",
+    )  # fmt: skip
+    platform_weight: float = _option(
+        DEFAULT_PLATFORM_WEIGHT, section="resolver", key="platform_weight", low=0.0,
+        low_open=True, help="cost ratio of platform to arm motion for --weights platform",
+    )  # fmt: skip
+    limits: tuple[str, ...] = _option(
+        DEFAULT_LIMITS, section="resolver", key="limits", kind="families",
+        choices=LIMIT_FAMILIES,
+        help="bound families, comma-separated: velocity, position, acceleration (or none)",
+    )  # fmt: skip
+    slack: bool = _option(
+        False, section="resolver", key="slack", kind="bool",
+        help="give the QP a task slack (always feasible; the slack is logged)",
+    )  # fmt: skip
+    fallback: str = _option(
+        "raise", section="resolver", key="fallback", kind="choice", choices=FALLBACKS,
+        help="what a QP failure does: raise, retry with slack, or use pinv",
+    )  # fmt: skip
+    plant: str = _option(
+        "dynamic", section="plant", key="kind", kind="choice", choices=PLANTS, help="plant",
+    )  # fmt: skip
+    compensation: bool = _option(
+        False, section="plant", key="compensation", kind="bool",
+        help="use the dynamic compensation of eq. (24) (dynamic plant)",
+    )  # fmt: skip
+    W_v: float = _option(
+        0.5, section="plant", key="W_v", low=0.0, high=1.0, low_open=True, high_open=True,
+        flag="--W-v", aliases=("--w-v",), help="velocity-error weight of eq. (24), in (0, 1)",
+    )  # fmt: skip
+    ground: str = _option(
+        "kozlowski", section="plant", key="ground", kind="choice",
+        choices="mmqp.plant:GROUND_MODELS", help="ground model",
+    )  # fmt: skip
+    regeneration: float = _option(
+        0.0, section="plant", key="regeneration", low=0.0, high=1.0,
+        help="fraction of braking power returned to the battery, in [0, 1]",
+    )  # fmt: skip
+    mass_scale: float = _option(
+        1.0, section="plant", key="mass_scale", low=0.0, low_open=True,
+        help="plant masses over the controller's model (1: perfect model)",
+    )  # fmt: skip
+    disturbance: float = _option(
+        0.0, section="plant", key="disturbance", low=0.0, unit="N or N·m",
+        help="amplitude of seeded bounded disturbances",
+    )  # fmt: skip
+    seed: int = _option(
+        0, section="plant", key="seed", kind="int", low=0, help="seed of the disturbances"
+    )
+    secondary: str = _option(
+        "paper", section="controller", key="secondary", kind="choice", choices=SECONDARIES,
+        help="null-space objective",
+    )  # fmt: skip
+    damping: float = _option(
+        0.0, section="controller", key="damping", low=0.0,
+        help="largest damped-least-squares factor near singularities (0: off)",
+    )  # fmt: skip
+    saturate: bool = _option(
+        True, section="controller", key="saturate", kind="bool", negative="--no-saturate",
+        help="do not scale commands into the bounds (pinv: eq. (11) as printed)",
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
-        for key in ("robot", "path", "solver"):
-            value = getattr(self, key)
-            if not isinstance(value, str) or not value:
-                raise ConfigError(
-                    f"{key} = {value!r} is not accepted; it must be a non-empty string"
-                )
-        if isinstance(self.gains, (str, bytes)) or not hasattr(self.gains, "__len__"):
-            raise ConfigError(f"gains = {self.gains!r} must be a list of 3 numbers (x, y, z)")
-        for g in self.gains:
-            _number("gains", g)
-        object.__setattr__(self, "gains", tuple(float(g) for g in self.gains))
-        limits = (self.limits,) if isinstance(self.limits, str) else tuple(self.limits)
-        if limits == ("none",):
-            limits = ()
-        for family in limits:
-            _choice("limits", family, LIMIT_FAMILIES)
-        object.__setattr__(self, "limits", tuple(f for f in LIMIT_FAMILIES if f in limits))
-        _choice("speed_law", self.speed_law, SPEED_LAW_NAMES)
-        _choice("resolver", self.resolver, RESOLVER_NAMES)
-        _choice("fallback", self.fallback, FALLBACKS)
-        _choice("plant", self.plant, PLANT_NAMES)
-        _choice("ground", self.ground, GROUND_NAMES)
-        if not (0 < _number("W_v", self.W_v) < 1):
-            raise ConfigError(f"W_v = {self.W_v!r} is not accepted; it must lie in (0, 1)")
-        if not (0 <= _number("regeneration", self.regeneration) <= 1):
-            raise ConfigError(
-                f"regeneration = {self.regeneration!r} is not accepted; it must lie in [0, 1]"
-            )
-        _positive("mass_scale", self.mass_scale)
-        _non_negative("disturbance", self.disturbance)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed = {self.seed!r} is not accepted; it must be an integer >= 0")
-        _choice("weights", self.weights, WEIGHT_NAMES)
-        _choice("secondary", self.secondary, SECONDARY_NAMES)
-        _positive("v_max", self.v_max)
-        _positive("T0", self.T0)
-        _positive("platform_weight", self.platform_weight)
-        _non_negative("k", self.k)
-        _non_negative("damping", self.damping)
+        for name, option in OPTIONS.items():
+            object.__setattr__(self, name, convert(option, name, getattr(self, name)))
         if self.distance is None and self.duration is None:
-            raise ConfigError("give distance [m] or duration [s] (or both); both are None")
-        if self.distance is not None:
-            _positive("distance", self.distance)
-        if self.duration is not None:
-            _positive("duration", self.duration)
-        for key in ("saturate", "slack", "compensation"):
-            if not isinstance(getattr(self, key), bool):
-                raise ConfigError(f"{key} = {getattr(self, key)!r} must be true or false")
-        try:
-            check_gains(self.gains)
-        except Exception as exc:
-            raise ConfigError(f"gains: {exc}") from exc
+            raise ConfigError(
+                "distance = None and duration = None is not accepted; accepted: a distance [m] "
+                "or a duration [s] (or both)"
+            )
 
     def replace(self, **changes: Any) -> Scenario:
         """Return a copy with some fields changed (validated again)."""
@@ -199,32 +223,16 @@ class Scenario:
         Raises:
             ConfigError: An unknown key or a bad value.
         """
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
+        unknown = sorted(set(data) - set(OPTIONS))
         if unknown:
             raise ConfigError(
-                f"unknown scenario keys {', '.join(unknown)}; accepted keys are "
-                f"{', '.join(sorted(known))}"
+                f"scenario keys {', '.join(unknown)} are not accepted; accepted: "
+                f"{', '.join(sorted(OPTIONS))}"
             )
         return cls(**data)
 
 
-def _choice(key: str, value: Any, options: tuple[str, ...]) -> None:
-    if value not in options:
-        raise ConfigError(f"{key} = {value!r} is not accepted; choose one of {', '.join(options)}")
-
-
-def _number(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{key} = {value!r} is not accepted; it must be a finite number")
-    return float(value)
-
-
-def _positive(key: str, value: Any) -> None:
-    if _number(key, value) <= 0:
-        raise ConfigError(f"{key} = {value!r} is not accepted; it must be > 0")
-
-
-def _non_negative(key: str, value: Any) -> None:
-    if _number(key, value) < 0:
-        raise ConfigError(f"{key} = {value!r} is not accepted; it must be >= 0")
+#: Each field's :class:`~mmqp.options.Option`, in field order (read-only).
+OPTIONS: MappingProxyType[str, Option] = MappingProxyType(
+    {f.name: f.metadata["option"] for f in dataclasses.fields(Scenario)}
+)

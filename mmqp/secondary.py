@@ -25,6 +25,10 @@ that maximises the arm's positional manipulability w_arm = sqrt(det(J_a J_aᵀ))
 (J_a: the arm columns of J) with the end effector at a given height. The arm
 alone is used because the platform's columns would reward a stretched,
 singular arm (the base's yaw column grows with the reach).
+
+Objectives are looked up by name in :data:`SECONDARIES`; a registered factory
+takes ``(scenario, robot, path)`` and returns a :class:`Secondary`. Other
+packages add objectives through the entry-point group ``mmqp.secondaries``.
 """
 
 from __future__ import annotations
@@ -33,15 +37,21 @@ import logging
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import minimize
 
-from .errors import ParameterError, UnreachablePathError
-from .path import PathSample
-from .robot import Robot
+from .checks import check_number, reject
+from .errors import UnreachablePathError
+from .registry import Registry
+
+if TYPE_CHECKING:
+    from .path import Path, PathSample
+    from .robot import Robot
+    from .scenario import Scenario
 
 __all__ = [
+    "SECONDARIES",
     "SECONDARY_NAMES",
     "ManipulabilityGradient",
     "NoSecondary",
@@ -53,8 +63,11 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-#: Names accepted where a secondary objective is chosen by name.
+#: The objectives this package ships.
 SECONDARY_NAMES = ("paper", "gradient", "none")
+
+#: Secondary objectives by name: factory(scenario, robot, path) -> Secondary.
+SECONDARIES: Registry = Registry("secondary objective", "mmqp.secondaries")
 
 #: Finite-difference step of the manipulability gradient [rad or m].
 GRADIENT_STEP = 1e-6
@@ -84,6 +97,14 @@ HEIGHT_TOLERANCE = 1e-3
 class Secondary(ABC):
     """A secondary velocity v0 for the null space of the task."""
 
+    def start_posture(self) -> np.ndarray | None:
+        """Return the arm posture (n_arm,) [rad] a run starts from, or None for the default.
+
+        The default (None) is the posture of maximum manipulability at the
+        height of the path's first point.
+        """
+        return None
+
     @abstractmethod
     def __call__(
         self, robot: Robot, q: np.ndarray, J: np.ndarray, sample: PathSample
@@ -103,8 +124,7 @@ class NoSecondary(Secondary):
 
 
 def _check_open_unit(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value >= 0):
-        raise ParameterError(f"{name} = {value!r} is not accepted; it must be a finite number >= 0")
+    check_number(name, value, 0)
 
 
 @dataclass(frozen=True)
@@ -146,20 +166,23 @@ class PaperSecondary(Secondary):
             value = getattr(self, key)
             array = default if value is None else np.asarray(value, dtype=float)
             if array.shape != (n_arm,) or not np.all(np.isfinite(array)):
-                raise ParameterError(
-                    f"{key} = {np.asarray(value).tolist()} is not accepted; it must hold "
-                    f"{n_arm} finite numbers (one per arm joint)"
+                raise reject(
+                    key,
+                    np.asarray(value).tolist(),
+                    f"{n_arm} finite numbers (one per arm joint)",
                 )
             object.__setattr__(self, key, array)
         if np.any(self.arm_gain < 0):
-            raise ParameterError(f"arm_gain = {self.arm_gain.tolist()} must all be >= 0")
-        if not (math.isfinite(self.u_max) and self.u_max >= 0):
-            raise ParameterError(f"u_max = {self.u_max!r} must be a finite number >= 0")
-        for key in ("k_u", "l_u", "k_w", "l_w"):
+            raise reject("arm_gain", self.arm_gain.tolist(), f"{n_arm} numbers >= 0 [1/s]")
+        for key in ("u_max", "k_u", "l_u", "k_w", "l_w"):
             _check_open_unit(key, getattr(self, key))
         # per joint (K_i, k_i, l_i, q_dm,i) as floats: one scalar pass per tick in __call__
         columns = (self.arm_gain, self.arm_k, self.arm_l, q_dm)
         object.__setattr__(self, "_rows", tuple(zip(*(c.tolist() for c in columns), strict=True)))
+
+    def start_posture(self) -> np.ndarray:
+        """Return q_dm: a run starts from the posture eq. (13) pulls the arm to."""
+        return self.q_dm
 
     def targets(self, sample: PathSample) -> np.ndarray:
         """Return the arm posture targets q_dm + ζ·k·tanh(l·Γ) (n_arm,) at a path sample [rad].
@@ -277,6 +300,8 @@ def max_manipulability_posture(robot: Robot, height: float, seed: int = 0) -> np
     starts = [np.clip(mid, lower, upper)] + [
         rng.uniform(lower, upper) for _ in range(POSTURE_STARTS - 1)
     ]
+    from scipy.optimize import minimize
+
     best, best_cost = None, math.inf
     for start in starts:
         result = minimize(
@@ -295,3 +320,22 @@ def max_manipulability_posture(robot: Robot, height: float, seed: int = 0) -> np
         )
     logger.debug("q_dm at height %.3f m: %s (cost %.4g)", height, best, best_cost)
     return best
+
+
+@SECONDARIES.register("paper")
+def _paper(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
+    """Eq. (13): favour arm motion and the posture of maximum manipulability."""
+    q_dm = max_manipulability_posture(robot, float(np.mean(path.points[:, 2])))
+    return PaperSecondary(q_dm=q_dm, u_max=scenario.v_max, k_u=scenario.k)
+
+
+@SECONDARIES.register("gradient")
+def _gradient(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
+    """The gradient of the arm's manipulability."""
+    return ManipulabilityGradient()
+
+
+@SECONDARIES.register("none")
+def _none(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
+    """v0 = 0: the plain minimum-norm law."""
+    return NoSecondary()

@@ -5,9 +5,13 @@ speed along the unit tangent of the path at the nearest point. Two laws ship:
 
 * :class:`ConstantSpeed`: v_d = v_max.
 * :class:`CurvatureSpeed`: the paper's law of §4.1.2, v_d = v_max / (1 + k·tanh Γ),
-  with Γ the *curvature* [1/m] of the path at the nearest point (ERRATA: the
-  paper calls Γ a radius of curvature, but its formula is the curvature), so the
-  robot slows down where the path bends.
+  with Γ the *curvature* [1/m] of the path at the nearest point (the paper calls
+  Γ a radius of curvature, but its formula is the curvature), so the robot slows
+  down where the path bends.
+
+Laws are looked up by name in :data:`SPEED_LAWS`; a registered factory takes
+the :class:`~mmqp.scenario.Scenario` and returns a :class:`SpeedLaw`. Other
+packages add laws through the entry-point group ``mmqp.speed_laws``.
 """
 
 from __future__ import annotations
@@ -15,18 +19,28 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from .errors import ParameterError
+from .checks import check_choice, check_number
+from .registry import Registry
 
-__all__ = ["SPEED_LAW_NAMES", "ConstantSpeed", "CurvatureSpeed", "SpeedLaw", "make_speed_law"]
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
-#: Names accepted by :func:`make_speed_law` (and the CLI's ``--speed-law``).
+__all__ = [
+    "SPEED_LAWS",
+    "SPEED_LAW_NAMES",
+    "ConstantSpeed",
+    "CurvatureSpeed",
+    "SpeedLaw",
+    "make_speed_law",
+]
+
+#: The laws this package ships (accepted by :func:`make_speed_law`).
 SPEED_LAW_NAMES = ("constant", "roc")
 
-
-def _check_positive(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ParameterError(f"{name} = {value!r} is not accepted; it must be a finite number > 0")
+#: Speed laws by name: factory(scenario) -> SpeedLaw.
+SPEED_LAWS: Registry = Registry("speed law", "mmqp.speed_laws")
 
 
 class SpeedLaw(ABC):
@@ -50,7 +64,7 @@ class ConstantSpeed(SpeedLaw):
     v_max: float
 
     def __post_init__(self) -> None:
-        _check_positive("v_max", self.v_max)
+        check_number("v_max", self.v_max, 0, low_open=True, unit="m/s")
 
     def __call__(self, curvature: float) -> float:
         """Return v_max [m/s] whatever the curvature [1/m]."""
@@ -71,9 +85,8 @@ class CurvatureSpeed(SpeedLaw):
     k: float = 1.0
 
     def __post_init__(self) -> None:
-        _check_positive("v_max", self.v_max)
-        if not (isinstance(self.k, (int, float)) and math.isfinite(self.k) and self.k >= 0):
-            raise ParameterError(f"k = {self.k!r} is not accepted; it must be a finite number >= 0")
+        check_number("v_max", self.v_max, 0, low_open=True, unit="m/s")
+        check_number("k", self.k, 0)
 
     def __call__(self, curvature: float) -> float:
         """Return v_d [m/s] at curvature Γ [1/m] (Γ ≥ 0)."""
@@ -86,8 +99,19 @@ def make_speed_law(name: str, v_max: float, k: float = 1.0) -> SpeedLaw:
     Raises:
         ParameterError: Unknown name or out-of-range parameter.
     """
+    check_choice("speed_law", name, SPEED_LAW_NAMES)
     if name == "constant":
         return ConstantSpeed(v_max)
-    if name == "roc":
-        return CurvatureSpeed(v_max, k)
-    raise ParameterError(f"unknown speed law {name!r}; accepted: {', '.join(SPEED_LAW_NAMES)}")
+    return CurvatureSpeed(v_max, k)
+
+
+@SPEED_LAWS.register("constant")
+def _constant(scenario: Scenario) -> SpeedLaw:
+    """v_max everywhere."""
+    return ConstantSpeed(scenario.v_max)
+
+
+@SPEED_LAWS.register("roc")
+def _roc(scenario: Scenario) -> SpeedLaw:
+    """v_max/(1 + k tanh(curvature)): the paper's law, slower in curves."""
+    return CurvatureSpeed(scenario.v_max, scenario.k)

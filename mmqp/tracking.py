@@ -9,21 +9,32 @@ Two kinds, chosen by ``Scenario.plant``:
   velocity loops with torque and voltage saturation, skid-steer ground forces)
   follows v_ref for T0 on its 1 ms internal step; the energy meter integrates
   every internal step of every motor.
+
+Kinds are looked up by name in :data:`PLANTS`; a registered factory takes
+``(scenario, robot)`` and returns an object with the interface of these two
+classes (``kind``, ``metered``, ``reset``, ``advance``, ``energy_summary``).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .dynamic import Compensator
-from .energy import EnergyMeter, EnergySummary
-from .errors import ParameterError, SimulationError
-from .plant import Plant
-from .robot import Robot
+from .errors import ConfigError, ParameterError, SimulationError
+from .registry import Registry
 
-__all__ = ["Advance", "DynamicTracking", "PerfectTracking"]
+if TYPE_CHECKING:
+    from .dynamic import Compensator
+    from .energy import EnergyMeter, EnergySummary
+    from .plant import Plant
+    from .robot import Robot
+    from .scenario import Scenario
+
+__all__ = ["PLANTS", "Advance", "DynamicTracking", "PerfectTracking"]
+
+#: How the robot follows v_c, by name: factory(scenario, robot) -> tracking.
+PLANTS: Registry = Registry("plant", "mmqp.plants")
 
 
 class Advance(NamedTuple):
@@ -138,3 +149,44 @@ class DynamicTracking:
     def energy_summary(self, distance: float) -> EnergySummary | None:
         """The meter's summary for ``distance`` metres of progress along the path."""
         return self.meter.summary(distance)
+
+
+@PLANTS.register("dynamic")
+def dynamic_tracking(scenario: Scenario, robot: Robot) -> DynamicTracking:
+    """Rigid-body dynamics, servo velocity loops, skid-steer ground forces and the energy meter."""
+    from .dynamic import Compensator
+    from .energy import EnergyMeter, EnergyModel
+    from .plant import InputModel, Plant, PlantOptions
+
+    table = robot.actuators()
+    if table is None:
+        raise ConfigError(
+            f"robot {robot.spec.name!r} has no actuator table (RobotSpec.actuator_table), so it "
+            "cannot run on the dynamic plant; use plant = kinematic (--plant kinematic) for it"
+        )
+    disturbance = None
+    if scenario.disturbance > 0:
+        disturbance = (scenario.disturbance,) * robot.n
+    options = PlantOptions(
+        ground=scenario.ground,
+        mass_scale=scenario.mass_scale,
+        disturbance=disturbance,
+        seed=scenario.seed,
+    )
+    try:
+        plant = Plant(robot.copy(), table, options)
+    except ParameterError as exc:
+        raise ConfigError(
+            f"robot {robot.spec.name!r} cannot run on the dynamic plant: {exc}. Use "
+            "plant = kinematic (--plant kinematic) for it"
+        ) from exc
+    model = InputModel(robot.copy(), table, options)
+    compensator = Compensator(model, scenario.W_v, scenario.T0, enabled=scenario.compensation)
+    meter = EnergyMeter(EnergyModel(table, regeneration=scenario.regeneration))
+    return DynamicTracking(plant, compensator, meter, scenario.T0)
+
+
+@PLANTS.register("kinematic")
+def perfect_tracking(scenario: Scenario, robot: Robot) -> PerfectTracking:
+    """Perfect velocity tracking: fast, not metered."""
+    return PerfectTracking(robot, scenario.T0)

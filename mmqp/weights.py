@@ -58,12 +58,16 @@ from __future__ import annotations
 
 import logging
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .actuators import ActuatorSpec, ActuatorTable, load_actuator_table
 from .errors import ActuatorError, ParameterError
-from .robot import Robot
+
+if TYPE_CHECKING:
+    from .robot import Robot
+    from .scenario import Scenario
 
 __all__ = [
     "DEFAULT_PLATFORM_WEIGHT",
@@ -71,6 +75,7 @@ __all__ = [
     "WEIGHTING_NAMES",
     "energy_coefficient",
     "robot_actuators",
+    "scenario_weights",
     "weights",
 ]
 
@@ -211,3 +216,19 @@ def weights(
         w[:2] = platform_weight
         return w
     return _energy(robot, table)
+
+
+def scenario_weights(scenario: Scenario, robot: Robot) -> np.ndarray | None:
+    """Return the weighting a scenario names for ``robot``, or None for W = I.
+
+    None (rather than ones) lets the resolvers evaluate eq. (11) exactly.
+
+    Args:
+        scenario: Its ``weights`` and ``platform_weight`` are read.
+        robot: The robot (and its actuator table, for ``energy``).
+    """
+    if scenario.weights == "identity":
+        return None
+    return weights(
+        scenario.weights, robot, robot.actuators(), platform_weight=scenario.platform_weight
+    )

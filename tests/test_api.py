@@ -1,18 +1,36 @@
+"""The public API: every module's ``__all__`` resolves, and light modules stay light."""
+
 import importlib
+import pkgutil
 import subprocess
 import sys
 
 import pytest
 
-MODULES = [
-    "mmqp", "mmqp.errors", "mmqp.robot", "mmqp.path", "mmqp.presets", "mmqp.speed",
-    "mmqp.secondary", "mmqp.kinematic", "mmqp.resolve", "mmqp.resolve.base",
-    "mmqp.resolve.pseudoinverse", "mmqp.scenario", "mmqp.run", "mmqp.sim", "mmqp.io",
-    "mmqp.cli", "mmqp.actuators", "mmqp.plots", "mmqp.limits", "mmqp.weights",
-    "mmqp.resolve.qp", "mmqp.energy", "mmqp.plant", "mmqp.dynamic", "mmqp.tracking",
-    "mmqp.config", "mmqp.report_html", "mmqp.experiments", "mmqp.experiments.paper",
-    "mmqp.experiments.report", "mmqp.experiments.compare", "mmqp.experiments.sweep",
-]  # fmt: skip
+import mmqp
+
+#: Modules not imported by this test: ``__main__`` runs the CLI when imported.
+SKIPPED = {"mmqp.cli.__main__"}
+
+
+def _modules(package):
+    names = [package.__name__]
+    for info in pkgutil.walk_packages(package.__path__, prefix=f"{package.__name__}."):
+        if info.name not in SKIPPED:
+            names.append(info.name)
+    return sorted(names)
+
+
+MODULES = _modules(mmqp)
+
+#: Modules that must not pull in Pinocchio, SciPy or a QP backend when imported.
+LIGHT = (
+    "mmqp", "mmqp.scenario", "mmqp.config", "mmqp.options", "mmqp.checks", "mmqp.registry",
+    "mmqp.speed", "mmqp.secondary", "mmqp.resolve", "mmqp.tracking", "mmqp.columns",
+)  # fmt: skip
+
+#: What "heavy" means for them.
+HEAVY = ("pinocchio", "scipy", "daqp", "qpsolvers", "osqp", "matplotlib", "meshcat", "dask")
 
 
 def isort_key(name):
@@ -21,9 +39,16 @@ def isort_key(name):
     return kind, name
 
 
+def test_the_module_list_is_derived_from_the_package():
+    assert "mmqp.sim" in MODULES and "mmqp.build" in MODULES
+    assert "mmqp.resolve.qp" in MODULES and "mmqp.experiments" in MODULES
+    assert len(MODULES) > 30
+
+
 @pytest.mark.parametrize("name", MODULES)
 def test_every_public_name_resolves_and_all_is_sorted(name):
     module = importlib.import_module(name)
+    assert hasattr(module, "__all__"), f"{name} has no __all__"
     assert module.__all__ == sorted(module.__all__, key=isort_key), name
     assert len(set(module.__all__)) == len(module.__all__), name
     for attr in module.__all__:
@@ -37,3 +62,22 @@ def test_import_pulls_in_no_heavy_optional_dependency():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_scenario_and_registries_import_nothing_heavy():
+    code = (
+        f"import sys; import {', '.join(LIGHT)};"
+        "mmqp.scenario.Scenario(); mmqp.RESOLVERS.names();"
+        f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_the_package_offers_the_entry_points_a_user_needs():
+    for name in ("Scenario", "simulate", "load_robot", "Path", "PseudoInverse", "WeightedQP",
+                 "load_run", "save_run", "build", "RESOLVERS", "SPEED_LAWS"):  # fmt: skip
+        assert name in mmqp.__all__
+        assert getattr(mmqp, name) is not None
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        mmqp.nothing  # noqa: B018

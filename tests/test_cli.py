@@ -66,7 +66,7 @@ def test_console_script_runs(tmp_path):
     [
         (["run", "--path", "spiral"], "spiral"),
         (["run", "--v-max", "-1"], "v_max = -1.0 is not accepted"),
-        (["run", "--gains", "0.5", "1.5", "0.5"], "open interval (0, 1)"),
+        (["run", "--gains", "0.5", "1.5", "0.5"], "each in (0, 1)"),
         (["run", "--robot", "r2d2"], "unknown robot 'r2d2'"),
         (["run", "--path", "missing.csv"], "missing.csv"),
         (["run", "--T0", "0"], "T0 = 0.0 is not accepted"),
@@ -78,11 +78,14 @@ def test_bad_input_exits_2_with_a_clear_message(argv, message, capsys, tmp_path)
     assert message in capsys.readouterr().err
 
 
-def test_bad_flag_value_is_rejected_by_the_parser(capsys):
+def test_bad_flag_value_is_rejected_in_one_wording(capsys):
+    assert main(["run", "--speed-law", "fast"]) == 2
+    err = capsys.readouterr().err
+    assert "speed_law = 'fast' is not accepted; accepted: one of constant, roc" in err
     with pytest.raises(SystemExit) as e:
-        build_parser().parse_args(["run", "--speed-law", "fast"])
+        build_parser().parse_args(["run", "--v-max", "fast"])
     assert e.value.code == 2
-    assert "invalid choice: 'fast'" in capsys.readouterr().err
+    assert "invalid float value: 'fast'" in capsys.readouterr().err
 
 
 def test_presets_and_robots_list(capsys):

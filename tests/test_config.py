@@ -45,39 +45,42 @@ def test_unknown_keys_are_named_with_the_accepted_ones(tmp_path):
     with pytest.raises(ConfigError) as info:
         load_scenario(flat)
     message = str(info.value)
-    assert message.startswith(f"{flat}:2: unknown key 'vmax'")
+    assert message.startswith(f"{flat}:2: key 'vmax' is not accepted; accepted: robot")
     for key in SCENARIO_KEYS:
         assert key in message
     table = write(tmp_path, '[speed]\nlaw = "roc"\nlaww = "constant"\n', "table.toml")
     with pytest.raises(
-        ConfigError, match=re.escape(f"{table}:3: [speed] unknown key 'laww'")
+        ConfigError, match=re.escape(f"{table}:3: [speed] key 'laww' is not accepted")
     ) as info:
         load_scenario(table)
-    assert "accepted keys in [speed]: law, v_max, k" in str(info.value)
+    assert "accepted in [speed]: law, v_max, k" in str(info.value)
     bad_table = write(tmp_path, '[sped]\nlaw = "roc"\n', "bad_table.toml")
-    with pytest.raises(ConfigError, match=r":1: unknown table \[sped\]") as info:
+    with pytest.raises(ConfigError, match=r":1: table \[sped\] is not accepted") as info:
         load_scenario(bad_table)
     for section in SECTIONS:
         assert section in str(info.value)
 
 
-def test_wrong_types_name_the_key_the_type_and_what_is_accepted(tmp_path):
+def test_wrong_types_name_the_key_the_value_and_what_is_accepted(tmp_path):
     cases = [
-        ('v_max = "fast"\n', "1: v_max = 'fast' has type string; accepted: a number > 0 [m/s]"),
+        ('v_max = "fast"\n', "1: v_max = 'fast' is not accepted; accepted: a number > 0 [m/s]"),
         (
             "[resolver]\nslack = 1\n",
-            "2: [resolver] slack = 1 has type integer; accepted: true or false",
+            "2: [resolver] slack = 1 is not accepted; accepted: true or false",
         ),
-        ("[controller]\ngains = [0.5, 0.5]\n", "2: [controller] gains = [0.5, 0.5] has type array"),
+        (
+            "[controller]\ngains = [0.5, 0.5]\n",
+            "2: [controller] gains = [0.5, 0.5] is not accepted; accepted: a list of 3 numbers",
+        ),
         (
             "[plant]\nseed = 1.5\n",
-            "2: [plant] seed = 1.5 has type float; accepted: an integer >= 0",
+            "2: [plant] seed = 1.5 is not accepted; accepted: an integer >= 0",
         ),
         (
             "[speed]\nlaw = 3\n",
-            "2: [speed] law = 3 has type integer; accepted: one of constant, roc",
+            "2: [speed] law = 3 is not accepted; accepted: one of constant, roc",
         ),
-        ("limits = 3\n", "1: limits = 3 has type integer; accepted: a list of any of velocity"),
+        ("limits = 3\n", "1: limits = 3 is not accepted; accepted: a list of any of velocity"),
     ]
     for n, (text, expected) in enumerate(cases):
         path = write(tmp_path, text, f"case{n}.toml")
@@ -88,15 +91,27 @@ def test_wrong_types_name_the_key_the_type_and_what_is_accepted(tmp_path):
 
 def test_out_of_range_values_name_the_key_and_the_accepted_range(tmp_path):
     cases = [
-        ("[speed]\nv_max = -0.3\n", "2: [speed] v_max = -0.3 is not accepted; it must be > 0"),
-        ("regeneration = 1.5\n", "1: regeneration = 1.5 is not accepted; it must lie in [0, 1]"),
+        (
+            "[speed]\nv_max = -0.3\n",
+            "2: [speed] v_max = -0.3 is not accepted; accepted: a number > 0 [m/s]",
+        ),
+        (
+            "regeneration = 1.5\n",
+            "1: regeneration = 1.5 is not accepted; accepted: a number in [0, 1]",
+        ),
         ('resolver = "lsq"\n', "1: resolver = 'lsq' is not accepted; accepted: one of pinv, qp"),
         (
             '[resolver]\nlimits = ["velocity", "speed"]\n',
-            "2: [resolver] limits = ['velocity', 'speed']: 'speed' is not accepted",
+            "2: [resolver] limits = ['velocity', 'speed'] is not accepted; accepted: a list of",
         ),
-        ("[run]\ndistance = 0.0\n", "2: [run] distance = 0.0 is not accepted; it must be > 0"),
-        ("[controller]\ngains = [0.5, 1.2, 0.5]\n", "2: [controller] gains"),
+        (
+            "[run]\ndistance = 0.0\n",
+            "2: [run] distance = 0.0 is not accepted; accepted: a number > 0 [m] or",
+        ),
+        (
+            "[controller]\ngains = [0.5, 1.2, 0.5]\n",
+            "2: [controller] gains = [0.5, 1.2, 0.5] is not accepted; accepted: a list of 3",
+        ),
     ]
     for n, (text, expected) in enumerate(cases):
         path = write(tmp_path, text, f"range{n}.toml")

@@ -20,8 +20,8 @@ def straight_line(y=0.0, z=0.6, length=20.0):
 
 def start_off_the_line(robot, path, offset):
     """A configuration whose end effector is at path start + offset."""
+    from mmqp.build import initial_configuration
     from mmqp.secondary import max_manipulability_posture
-    from mmqp.sim import initial_configuration
 
     qa = max_manipulability_posture(robot, 0.6)
     moved = Path.from_points(path.points + offset, closed=False)

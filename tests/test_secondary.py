@@ -43,7 +43,7 @@ def test_q_dm_puts_the_end_effector_at_the_height_and_is_a_local_maximum(paper, 
     worse = 0
     for _ in range(50):
         other = q_dm_paper + rng.normal(scale=0.05, size=paper.arm_dofs)
-        from mmqp.sim import initial_configuration  # noqa: F401  (import check only)
+        from mmqp.build import initial_configuration  # noqa: F401  (import check only)
 
         qo = paper.configuration(0, 0, 0, np.clip(other, paper.arm_lower, paper.arm_upper))
         if abs(paper.fk(qo)[2] - 0.6) < 5e-3:
@@ -94,7 +94,7 @@ def test_paper_v0_in_a_curve_follows_eq_13_corrected(paper, q_dm_paper):
 
 
 def test_paper_v0_rejects_bad_gains(q_dm_paper):
-    with pytest.raises(ParameterError, match=r"arm_gain = \[1.0\] is not accepted; it must hold 6"):
+    with pytest.raises(ParameterError, match=r"arm_gain = \[1.0\] is not accepted; accepted: 6"):
         PaperSecondary(q_dm=q_dm_paper, u_max=0.5, arm_gain=[1.0])
     with pytest.raises(ParameterError, match=r"k_w = -1.0 is not accepted"):
         PaperSecondary(q_dm=q_dm_paper, u_max=0.5, k_w=-1.0)

@@ -1,10 +1,11 @@
 import numpy as np
 import pytest
 
+from mmqp.build import build
 from mmqp.errors import PresetNotFoundError, UnreachablePathError
 from mmqp.path import Path
 from mmqp.scenario import Scenario
-from mmqp.sim import build_simulation, simulate
+from mmqp.sim import simulate
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +52,7 @@ def test_weighting_toward_the_arm_cuts_platform_travel():
 
 def test_tiago_follows_a_circle(robots):
     run = simulate(
-        build_simulation(
+        build(
             Scenario(robot="tiago", path="circle", distance=15.0, plant="kinematic"),
             robot=robots["tiago"].copy(),
         )
@@ -88,7 +89,7 @@ def test_interrupt_keeps_what_was_computed():
 
 def test_unknown_preset():
     with pytest.raises(PresetNotFoundError, match=r"'spiral'"):
-        build_simulation(Scenario(path="spiral"))
+        build(Scenario(path="spiral"))
 
 
 def test_unreachable_path_height(paper):
@@ -97,7 +98,7 @@ def test_unreachable_path_height(paper):
         np.column_stack([2 * np.cos(t), 2 * np.sin(t), np.full_like(t, 2.5)]), name="high"
     )
     with pytest.raises(UnreachablePathError, match=r"point 0 at height 2.500 m is outside"):
-        build_simulation(Scenario(), robot=paper, path=high)
+        build(Scenario(), robot=paper, path=high)
 
 
 def test_a_robot_without_an_actuator_table_cannot_run_the_dynamic_plant():
@@ -108,4 +109,4 @@ def test_a_robot_without_an_actuator_table_cannot_run_the_dynamic_plant():
 
     bare = Robot(dataclasses.replace(tiago_spec(), actuator_table=None))
     with pytest.raises(ConfigError, match=r"robot 'tiago' has no actuator table.*kinematic"):
-        build_simulation(Scenario(robot="tiago", path="circle"), robot=bare)
+        build(Scenario(robot="tiago", path="circle"), robot=bare)

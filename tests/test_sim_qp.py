@@ -5,11 +5,12 @@ import dataclasses
 import numpy as np
 import pytest
 
+from mmqp.build import build
 from mmqp.errors import ConfigError, SimulationError
 from mmqp.kinematic import KinematicController
 from mmqp.limits import Limits, default_accel_limit
 from mmqp.scenario import Scenario
-from mmqp.sim import build_simulation, simulate
+from mmqp.sim import simulate
 
 ALL_LIMITS = ("velocity", "position", "acceleration")
 
@@ -38,7 +39,7 @@ ACCEL_SCALE = 0.3
 
 def limited(scenario):
     """Build ``scenario`` with every bound family on and a_max scaled by ACCEL_SCALE."""
-    sim = build_simulation(scenario)
+    sim = build(scenario)
     a_max = default_accel_limit(sim.robot) * ACCEL_SCALE
     c = sim.controller
     ctrl = KinematicController(

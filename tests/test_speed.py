@@ -30,13 +30,15 @@ def test_roc_law_slows_down_where_curvature_grows(a, b):
 def test_make_speed_law():
     assert isinstance(make_speed_law("roc", 0.5, 1.0), CurvatureSpeed)
     assert isinstance(make_speed_law("constant", 0.5), ConstantSpeed)
-    with pytest.raises(ParameterError, match=r"unknown speed law 'fast'; accepted: constant, roc"):
+    message = r"speed_law = 'fast' is not accepted; accepted: one of constant, roc"
+    with pytest.raises(ParameterError, match=message):
         make_speed_law("fast", 0.5)
 
 
 @pytest.mark.parametrize("v", [0.0, -1.0, float("nan"), float("inf")])
 def test_v_max_must_be_positive(v):
-    with pytest.raises(ParameterError, match=r"v_max = .* must be a finite number > 0"):
+    message = r"v_max = .* is not accepted; accepted: a number > 0 \[m/s\]"
+    with pytest.raises(ParameterError, match=message):
         ConstantSpeed(v)
 
 

@@ -4,11 +4,22 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Any
 
-from ..scenario import (
-    LIMIT_FAMILIES,
-    Scenario,
-)
+from ..options import NONE_VALUE, Option
+from ..scenario import OPTIONS, Scenario
+
+__all__ = [
+    "DEFAULTS",
+    "EXIT_BAD_INPUT",
+    "EXIT_FAILED",
+    "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "FLAG_GROUPS",
+    "add_option",
+    "add_scenario_options",
+    "scenario_overrides",
+]
 
 #: Exit codes.
 EXIT_OK = 0
@@ -25,72 +36,130 @@ EXIT_INTERRUPTED = 130
 
 DEFAULTS = Scenario()
 
+#: Argument group of each TOML table's flags in ``mmqp run --help``.
+FLAG_GROUPS = {
+    "robot": "robot and path",
+    "path": "robot and path",
+    "speed": "speed",
+    "run": "how far",
+    "controller": "controller",
+    "resolver": "controller",
+    "plant": "plant and energy",
+}
+
 
 class _DefaultsFormatter(argparse.HelpFormatter):
-    """Append "(default: X)" to options that take a value and have a default."""
+    """Append "(default: X)" to options that take a value and have a default.
+
+    Scenario flags default to ``argparse.SUPPRESS`` (so that only typed flags
+    reach the namespace and override a scenario file); the default they show
+    is the Scenario's, kept on the action as ``shown_default``.
+    """
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
         takes_value = action.nargs != 0
-        if (
-            takes_value
-            and action.default not in (None, argparse.SUPPRESS)
-            and "default" not in text
-        ):
-            default = action.default
+        default = getattr(action, "shown_default", action.default)
+        if takes_value and default not in (None, argparse.SUPPRESS) and "default" not in text:
             if isinstance(default, (list, tuple)):
-                default = " ".join(str(x) for x in default)
+                default = (",".join if action.nargs is None else " ".join)(str(x) for x in default)
             text += f" (default: {default})"
         return text
 
 
-def _limit_list(text: str) -> tuple[str, ...]:
-    """Parse ``--limits``: a comma-separated list of bound families, or ``none``."""
-    items = tuple(item.strip() for item in text.split(",") if item.strip())
-    if items == ("none",):
-        return ()
-    bad = [item for item in items if item not in LIMIT_FAMILIES]
-    if bad:
+def _length(text: str) -> float | None:
+    """Parse a distance or duration: a number, or ``none``."""
+    if text.strip().lower() == NONE_VALUE:
+        return None
+    try:
+        return float(text)
+    except ValueError:
         raise argparse.ArgumentTypeError(
-            f"unknown bound family {bad[0]!r}; choose from {', '.join(LIMIT_FAMILIES)} or none"
-        )
-    return items
+            f"{text!r} is not accepted; accepted: a number or {NONE_VALUE}"
+        ) from None
 
 
-#: Namespace attribute holding the dests of the options typed on the command line.
-TYPED_OPTIONS = "_typed_options"
+def _families(text: str) -> tuple[str, ...]:
+    """Parse a comma-separated list of names (``none`` for the empty list)."""
+    return tuple(item.strip() for item in text.split(",") if item.strip())
 
 
-def _typed_action(base: type[argparse.Action]) -> type[argparse.Action]:
-    """Return a subclass of ``base`` that notes its dest in the namespace when typed."""
-
-    class Typed(base):  # type: ignore[valid-type, misc]
-        def __call__(self, parser, namespace, values, option_string=None):
-            typed = getattr(namespace, TYPED_OPTIONS, None)
-            if typed is None:
-                typed = set()
-                setattr(namespace, TYPED_OPTIONS, typed)
-            typed.add(self.dest)
-            super().__call__(parser, namespace, values, option_string)
-
-    Typed.__name__ = f"Typed{base.__name__}"
-    return Typed
+def _option_help(option: Option) -> str:
+    text = option.help
+    if option.unit and option.kind in ("number", "length"):
+        text += f" [{option.unit}]"
+    entries = getattr(option.choices, "entries", None)
+    if entries is not None:
+        text += ": " + "; ".join(_entry_help(e.name, e.doc) for e in entries())
+    return text
 
 
-def _record_typed(parser: argparse.ArgumentParser) -> None:
-    """Make every option of ``parser`` record that it was typed (for ``--config``).
+def _entry_help(name: str, doc: str) -> str:
+    doc = doc.strip().rstrip(".")
+    return f"{name}: {doc[:1].lower()}{doc[1:]}" if doc else name
 
-    argparse keeps no record of which options the user gave, and a typed value may
-    equal the default; ``--config`` needs to know, since a typed flag overrides the
-    file and an untyped one does not.
+
+def add_option(parser: Any, name: str, *, help: str | None = None) -> argparse.Action:
+    """Add the flag of the Scenario field ``name`` to a parser or argument group.
+
+    The flag's name, type, help and shown default come from the field's
+    :class:`~mmqp.options.Option`; its value is checked by the Scenario (one
+    wording for every bad value). The flag is absent from the namespace unless
+    typed.
+
+    Args:
+        parser: An ``ArgumentParser`` or argument group.
+        name: A Scenario field.
+        help: Help text replacing the generated one.
+
+    Returns:
+        The argparse action.
     """
-    classes: dict[type, type] = {}
-    for action in parser._actions:
-        if action.option_strings and action.dest not in ("help", "config"):
-            kind = type(action)
-            if kind not in classes:
-                classes[kind] = _typed_action(kind)
-            action.__class__ = classes[kind]
+    option = OPTIONS[name]
+    flag = option.flag or "--" + name.replace("_", "-")
+    kwargs: dict[str, Any] = {
+        "dest": name,
+        "default": argparse.SUPPRESS,
+        "help": help or _option_help(option),
+    }
+    flags = [flag, *option.aliases]
+    if option.kind == "bool":
+        if option.negative:
+            flags = [option.negative]
+            kwargs["action"] = "store_false"
+        else:
+            kwargs["action"] = "store_true"
+    elif option.kind == "vector":
+        kwargs.update(type=float, nargs=option.size, metavar=option.metavar)
+    elif option.kind == "number":
+        kwargs["type"] = float
+    elif option.kind == "int":
+        kwargs["type"] = int
+    elif option.kind == "length":
+        kwargs["type"] = _length
+    elif option.kind == "families":
+        kwargs.update(type=_families, metavar="LIST")
+    elif option.kind == "choice":
+        registry = hasattr(option.choices, "entries")
+        kwargs["metavar"] = "NAME" if registry else "{" + ",".join(option.names()) + "}"
+    action = parser.add_argument(*flags, **kwargs)
+    action.shown_default = getattr(DEFAULTS, name)  # type: ignore[attr-defined]
+    return action
+
+
+def add_scenario_options(parser: argparse.ArgumentParser) -> None:
+    """Add a flag for every Scenario field, grouped as in :data:`FLAG_GROUPS`."""
+    groups: dict[str, Any] = {}
+    for name, option in OPTIONS.items():
+        title = FLAG_GROUPS[option.section]
+        if title not in groups:
+            groups[title] = parser.add_argument_group(title)
+        add_option(groups[title], name)
+
+
+def scenario_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """Return the Scenario fields whose flags were typed, as the Scenario takes them."""
+    return {name: getattr(args, name) for name in OPTIONS if hasattr(args, name)}
 
 
 def _name_list(text: str) -> tuple[str, ...]:

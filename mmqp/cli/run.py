@@ -8,185 +8,34 @@ import time
 from pathlib import Path as FilePath
 
 from ..errors import SimulationError
-from ..kinematic import DEFAULT_GAINS, DEFAULT_T0
-from ..resolve.qp import FALLBACKS
-from ..scenario import (
-    GROUND_NAMES,
-    PLANT_NAMES,
-    RESOLVER_NAMES,
-    WEIGHT_NAMES,
-    Scenario,
-)
-from ..secondary import SECONDARY_NAMES
-from ..speed import SPEED_LAW_NAMES
 from ._shared import (
-    DEFAULTS,
     EXIT_INTERRUPTED,
     EXIT_OK,
-    TYPED_OPTIONS,
     _DefaultsFormatter,
-    _limit_list,
-    _record_typed,
+    add_scenario_options,
+    scenario_overrides,
 )
 
+__all__ = ["RUN_DESCRIPTION", "format_summary"]
 
-def _config_scenario(args: argparse.Namespace) -> Scenario:
-    """The scenario of ``run --config``: defaults < the file < the flags typed."""
-    from ..config import load_scenario_fields
-
-    fields = load_scenario_fields(args.config)
-    typed = getattr(args, TYPED_OPTIONS, set())
-    flags = _scenario_from_args(args).to_dict()
-    merged = {**fields, **{key: value for key, value in flags.items() if key in typed}}
-    return Scenario.from_dict({**DEFAULTS.to_dict(), **merged})
+#: What ``mmqp run --help`` says the command does.
+RUN_DESCRIPTION = (
+    "Simulate one scenario and save the Run as run.npz, summary.json and run.csv in "
+    "the output folder. By default the robot is the dynamic plant (rigid-body "
+    "dynamics, the servos' velocity loops, skid-steer ground forces) and an energy "
+    "meter integrates what its eight motors draw; --plant kinematic tracks the "
+    "commands perfectly instead. Ctrl-C stops the run and saves what was computed."
+)
 
 
 def _add_run_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run",
         help="simulate one scenario and save its Run",
-        description=(
-            "Simulate one scenario and save the Run as run.npz, summary.json and run.csv in "
-            "the output folder. By default the robot is the dynamic plant (rigid-body "
-            "dynamics, the servos' velocity loops, skid-steer ground forces) and an energy "
-            "meter integrates what its eight motors draw; --plant kinematic tracks the "
-            "commands perfectly instead. Ctrl-C stops the run and saves what was computed."
-        ),
+        description=RUN_DESCRIPTION,
         formatter_class=_DefaultsFormatter,
     )
-    g = p.add_argument_group("robot and path")
-    g.add_argument("--robot", default=DEFAULTS.robot, help="robot: paper or tiago")
-    g.add_argument(
-        "--path",
-        default=DEFAULTS.path,
-        help="path preset name, or a CSV/NPY file of x,y,z points [m]",
-    )
-    g = p.add_argument_group("speed")
-    g.add_argument(
-        "--speed-law",
-        choices=SPEED_LAW_NAMES,
-        default=DEFAULTS.speed_law,
-        help="roc: v_max/(1 + k tanh(curvature)); constant: v_max",
-    )
-    g.add_argument("--v-max", type=float, default=DEFAULTS.v_max, help="largest speed [m/s]")
-    g.add_argument("--k", type=float, default=DEFAULTS.k, help="ROC slow-down gain")
-    g = p.add_argument_group("how far")
-    g.add_argument(
-        "--distance",
-        type=float,
-        default=DEFAULTS.distance,
-        help="stop after this progress along the path [m]",
-    )
-    g.add_argument("--duration", type=float, default=None, help="stop after this time [s]")
-    g = p.add_argument_group("controller")
-    g.add_argument(
-        "--T0", "--t0", dest="T0", type=float, default=DEFAULT_T0, help="control period [s]"
-    )
-    g.add_argument(
-        "--gains",
-        type=float,
-        nargs=3,
-        default=list(DEFAULT_GAINS),
-        metavar=("WX", "WY", "WZ"),
-        help="error weights W_m, each in (0, 1)",
-    )
-    g.add_argument(
-        "--resolver",
-        choices=RESOLVER_NAMES,
-        default=DEFAULTS.resolver,
-        help="pinv: the closed-form law of eq. (11), saturated into the bounds; "
-        "qp: its weighted QP mirror, bounds as constraints",
-    )
-    g.add_argument(
-        "--solver",
-        default=DEFAULTS.solver,
-        help="QP backend for --resolver qp (any installed qpsolvers backend)",
-    )
-    g.add_argument(
-        "--weights",
-        choices=WEIGHT_NAMES,
-        default=DEFAULTS.weights,
-        help="identity: W = I; platform: platform motion costlier than arm motion; "
-        "energy: W from the actuators' copper and friction losses",
-    )
-    g.add_argument(
-        "--limits",
-        type=_limit_list,
-        default=",".join(DEFAULTS.limits),
-        help="bound families, comma-separated: velocity, position, acceleration (or none)",
-    )
-    g.add_argument(
-        "--slack",
-        action="store_true",
-        help="give the QP a task slack (always feasible; the slack is logged)",
-    )
-    g.add_argument(
-        "--fallback",
-        choices=FALLBACKS,
-        default=DEFAULTS.fallback,
-        help="what a QP failure does: raise, retry with slack, or use pinv",
-    )
-    g.add_argument(
-        "--platform-weight",
-        type=float,
-        default=DEFAULTS.platform_weight,
-        help="cost ratio of platform to arm motion for --weights platform",
-    )
-    g.add_argument(
-        "--secondary",
-        choices=SECONDARY_NAMES,
-        default=DEFAULTS.secondary,
-        help="null-space objective: paper (eq. 13), gradient (manipulability), none",
-    )
-    g.add_argument(
-        "--damping",
-        type=float,
-        default=DEFAULTS.damping,
-        help="largest damped-least-squares factor near singularities (0: off)",
-    )
-    g.add_argument(
-        "--no-saturate",
-        dest="saturate",
-        action="store_false",
-        help="do not scale commands into the bounds (pinv: eq. (11) as printed)",
-    )
-    g = p.add_argument_group("plant and energy")
-    g.add_argument(
-        "--plant",
-        choices=PLANT_NAMES,
-        default=DEFAULTS.plant,
-        help="dynamic: rigid-body dynamics, servo velocity loops, skid-steer ground forces and "
-        "the energy meter; kinematic: perfect velocity tracking, not metered",
-    )
-    g.add_argument(
-        "--compensation",
-        action="store_true",
-        help="use the dynamic compensation of eq. (24) (dynamic plant)",
-    )
-    g.add_argument(
-        "--W-v", "--w-v", dest="W_v", type=float, default=DEFAULTS.W_v,
-        help="velocity-error weight of eq. (24), in (0, 1)",
-    )  # fmt: skip
-    g.add_argument("--ground", choices=GROUND_NAMES, default=DEFAULTS.ground, help="ground model")
-    g.add_argument(
-        "--regeneration",
-        type=float,
-        default=DEFAULTS.regeneration,
-        help="fraction of braking power returned to the battery, in [0, 1]",
-    )
-    g.add_argument(
-        "--mass-scale",
-        type=float,
-        default=DEFAULTS.mass_scale,
-        help="plant masses over the controller's model (1: perfect model)",
-    )
-    g.add_argument(
-        "--disturbance",
-        type=float,
-        default=DEFAULTS.disturbance,
-        help="amplitude of seeded bounded disturbances [N or N·m]",
-    )
-    g.add_argument("--seed", type=int, default=DEFAULTS.seed, help="seed of the disturbances")
+    add_scenario_options(p)
     g = p.add_argument_group("output")
     g.add_argument(
         "--out",
@@ -211,40 +60,7 @@ def _add_run_parser(sub: argparse._SubParsersAction) -> None:
         help="scenario file (TOML, see examples/): its values replace the defaults, and the "
         "flags typed on the command line replace the file's",
     )
-    _record_typed(p)
     p.set_defaults(func=_cmd_run)
-
-
-def _scenario_from_args(args: argparse.Namespace) -> Scenario:
-    return Scenario(
-        robot=args.robot,
-        path=args.path,
-        speed_law=args.speed_law,
-        v_max=args.v_max,
-        k=args.k,
-        distance=args.distance,
-        duration=args.duration,
-        T0=args.T0,
-        gains=tuple(args.gains),
-        resolver=args.resolver,
-        solver=args.solver,
-        weights=args.weights,
-        limits=args.limits,
-        slack=args.slack,
-        fallback=args.fallback,
-        plant=args.plant,
-        compensation=args.compensation,
-        W_v=args.W_v,
-        ground=args.ground,
-        regeneration=args.regeneration,
-        mass_scale=args.mass_scale,
-        disturbance=args.disturbance,
-        seed=args.seed,
-        platform_weight=args.platform_weight,
-        secondary=args.secondary,
-        damping=args.damping,
-        saturate=args.saturate,
-    )
 
 
 def format_summary(summary: dict, title: str) -> str:
@@ -298,14 +114,14 @@ def format_summary(summary: dict, title: str) -> str:
 def _cmd_run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from ..build import build
+    from ..config import compose_scenario
     from ..io import save_run
-    from ..sim import build_simulation, simulate
+    from ..sim import simulate
 
-    scenario = _scenario_from_args(args)
-    if args.config is not None:
-        scenario = _config_scenario(args)
+    scenario = compose_scenario(args.config, scenario_overrides(args))
     out = args.out or FilePath("runs") / time.strftime("run-%Y%m%d-%H%M%S")
-    sim = build_simulation(scenario)
+    sim = build(scenario)
     total = scenario.distance
     bar = tqdm(
         total=total,

@@ -219,7 +219,7 @@ def compare_plan(
     Raises:
         ConfigError: An unknown name, or an open path shorter than the distance.
     """
-    from ..sim import load_path
+    from ..presets import load_path
     from ..speed import SPEED_LAW_NAMES
 
     base = base if base is not None else Scenario()

@@ -1,9 +1,53 @@
-"""Redundancy resolvers behind one interface: the closed form of eq. (11) and its QP mirror."""
+"""Redundancy resolvers behind one interface, and the registry that names them.
+
+A resolver turns the task J v = b, a secondary velocity v0 and the tick's
+bounds into the command v (:class:`~mmqp.resolve.base.Resolver`). The package
+registers the closed form of eq. (11) (``pinv``) and its weighted QP mirror
+(``qp``); other packages add resolvers through the entry-point group
+``mmqp.resolvers``. A registered factory takes ``(scenario, robot)`` and
+returns a :class:`Resolver`.
+
+The resolver classes are imported on first use, so that listing the names
+(to check a scenario) imports neither SciPy nor a QP backend.
+"""
 
 from __future__ import annotations
 
-from .base import Bounds, Resolution, Resolver
-from .pseudoinverse import PseudoInverse
-from .qp import WeightedQP
+import importlib
+from typing import Any
 
-__all__ = ["Bounds", "PseudoInverse", "Resolution", "Resolver", "WeightedQP"]
+from ..registry import Registry
+from .base import DEFAULT_BACKEND, FALLBACKS, Bounds, Resolution, Resolver, Status
+
+__all__ = [
+    "DEFAULT_BACKEND",
+    "FALLBACKS",
+    "RESOLVERS",
+    "Bounds",
+    "PseudoInverse",
+    "Resolution",
+    "Resolver",
+    "Status",
+    "WeightedQP",
+]
+
+#: Resolvers by name: factory(scenario, robot) -> Resolver.
+RESOLVERS: Registry = Registry("resolver", "mmqp.resolvers")
+RESOLVERS.register(
+    "pinv",
+    "mmqp.resolve.pseudoinverse:from_scenario",
+    doc="the closed-form law of eq. (11), saturated into the bounds",
+)
+RESOLVERS.register(
+    "qp",
+    "mmqp.resolve.qp:from_scenario",
+    doc="its weighted QP mirror, bounds as constraints",
+)
+
+_LAZY = {"PseudoInverse": ".pseudoinverse", "WeightedQP": ".qp"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -10,13 +10,77 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from enum import Enum
 from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import MmqpError, ParameterError
 
-__all__ = ["Bounds", "Resolution", "Resolver"]
+__all__ = [
+    "DEFAULT_BACKEND",
+    "FALLBACKS",
+    "UNKNOWN_CODE",
+    "Bounds",
+    "NoSolutionFound",
+    "Resolution",
+    "Resolver",
+    "Status",
+]
+
+#: QP backend of the ``qp`` resolver unless a scenario names another.
+DEFAULT_BACKEND = "daqp"
+
+#: What a QP failure does: raise, retry with a task slack, or use the pseudo-inverse.
+FALLBACKS = ("raise", "slack", "pinv")
+
+
+class Status(str, Enum):
+    """What limited or replaced a tick's solution (a ``str``: ``Status.OK == "ok"``).
+
+    Each status has a small integer :attr:`code`, the value a Run logs per tick
+    in its ``status`` array; :meth:`code_of` gives -1 for a status word that is
+    not one of these (a plugin resolver's own).
+    """
+
+    OK = "ok"
+    SATURATED = "saturated"
+    CLIPPED = "clipped"
+    SLACK = "slack"
+    FALLBACK_SLACK = "fallback-slack"
+    FALLBACK_PINV = "fallback-pinv"
+
+    @property
+    def code(self) -> int:
+        """The integer logged in a Run's ``status`` array."""
+        return _CODES[self]
+
+    @property
+    def is_fallback(self) -> bool:
+        """True when the QP failed and another method gave the command."""
+        return self in (Status.FALLBACK_SLACK, Status.FALLBACK_PINV)
+
+    @classmethod
+    def code_of(cls, status: str) -> int:
+        """Return the code of a status word, or :data:`UNKNOWN_CODE` for another word."""
+        try:
+            return cls(status).code
+        except ValueError:
+            return UNKNOWN_CODE
+
+    @classmethod
+    def fallback_codes(cls) -> tuple[int, ...]:
+        """Return the codes of the fallback statuses."""
+        return tuple(s.code for s in cls if s.is_fallback)
+
+    def __str__(self) -> str:
+        return self.value
+
+
+_CODES = {status: code for code, status in enumerate(Status)}
+
+#: The code logged for a status word that is not a :class:`Status`.
+UNKNOWN_CODE = -1
 
 
 @dataclass(frozen=True)
@@ -80,7 +144,7 @@ class Resolution(NamedTuple):
         active: (n,) True where a bound limits the command.
         slack: (m,) task slack σ (J v + σ = b) or None when the task is exact.
         solve_time: Wall time of the solve [s].
-        status: Short status word (``"ok"``, ``"saturated"``, a backend status).
+        status: A :class:`Status` (a plugin may give its own word, logged as -1).
     """
 
     v: np.ndarray
@@ -111,3 +175,20 @@ class Resolver(ABC):
         Returns:
             The commanded velocity and what limited it.
         """
+
+
+class NoSolutionFound(MmqpError):
+    """A resolver found no usable command for one tick (a simulation then stops).
+
+    Attributes:
+        problem: What the resolver was given (for the QP a ``qpsolvers.Problem``,
+            a copy safe to keep).
+        status: The backend's status (e.g. ``"daqp exitflag -1 (infeasible)"``).
+        backend: The backend's name.
+    """
+
+    def __init__(self, message: str, problem: object, status: str, backend: str) -> None:
+        super().__init__(message)
+        self.problem = problem
+        self.status = status
+        self.backend = backend

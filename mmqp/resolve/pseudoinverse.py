@@ -29,14 +29,30 @@ from __future__ import annotations
 import functools
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.linalg.lapack import dposv
 
 from ..errors import ParameterError
-from .base import Bounds, Resolution, Resolver
+from .base import Bounds, Resolution, Resolver, Status
 
-__all__ = ["PseudoInverse"]
+if TYPE_CHECKING:
+    from ..robot import Robot
+    from ..scenario import Scenario
+
+__all__ = ["PseudoInverse", "from_scenario"]
+
+
+def from_scenario(scenario: Scenario, robot: Robot) -> PseudoInverse:
+    """Eq. (11) with the scenario's weighting, damping and saturation (registered as ``pinv``)."""
+    from ..weights import scenario_weights
+
+    return PseudoInverse(
+        weights=scenario_weights(scenario, robot),
+        damping=scenario.damping,
+        saturate=scenario.saturate,
+    )
 
 
 class PseudoInverse(Resolver):
@@ -110,7 +126,7 @@ class PseudoInverse(Resolver):
         if bounds is not None and self.saturate:
             v, active, status = _saturate(v, bounds)
         else:
-            active, status = _nothing_active(v.shape[0]), "ok"
+            active, status = _nothing_active(v.shape[0]), Status.OK
         return Resolution(v, active, None, time.perf_counter() - t0, status)
 
 
@@ -122,12 +138,12 @@ def _nothing_active(n: int) -> np.ndarray:
     return flags
 
 
-def _saturate(v: np.ndarray, bounds: Bounds) -> tuple[np.ndarray, np.ndarray, str]:
+def _saturate(v: np.ndarray, bounds: Bounds) -> tuple[np.ndarray, np.ndarray, Status]:
     """Scale v (n,) by one factor into the box; return it, the limiting flags and a status."""
     lower, upper = bounds.lower, bounds.upper
     inside = (v >= lower) & (v <= upper)
     if inside.all():
-        return v, _nothing_active(v.shape[0]), "ok"
+        return v, _nothing_active(v.shape[0]), Status.OK
     with np.errstate(divide="ignore", invalid="ignore"):
         limit = np.where(v > 0, upper, lower)
         ratio = np.where(v != 0, limit / v, np.inf)
@@ -138,5 +154,5 @@ def _saturate(v: np.ndarray, bounds: Bounds) -> tuple[np.ndarray, np.ndarray, st
     scaled = v * min(factor, 1.0)
     active = ~inside
     clipped = np.clip(scaled, lower, upper)
-    status = "saturated" if np.array_equal(clipped, scaled) else "clipped"
+    status = Status.SATURATED if np.array_equal(clipped, scaled) else Status.CLIPPED
     return clipped, active, status

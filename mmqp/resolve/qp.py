@@ -112,7 +112,7 @@ import logging
 import math
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import qpsolvers
@@ -124,8 +124,12 @@ except ImportError:  # pragma: no cover - daqp is installed with mmqp[solvers]
     daqp = None
 
 from ..errors import MmqpError, ParameterError
-from .base import Bounds, Resolution, Resolver
+from .base import Bounds, NoSolutionFound, Resolution, Resolver
 from .pseudoinverse import PseudoInverse
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+    from ..scenario import Scenario
 
 __all__ = [
     "BACKEND_SETTINGS",
@@ -140,6 +144,7 @@ __all__ = [
     "SolverNotFound",
     "WeightedQP",
     "available_backends",
+    "from_scenario",
 ]
 
 logger = logging.getLogger(__name__)
@@ -247,22 +252,6 @@ class SolverNotFound(MmqpError):
         super().__init__(message)
         self.backend = backend
         self.installed = installed
-
-
-class NoSolutionFound(MmqpError):
-    """A backend returned no usable solution for one tick.
-
-    Attributes:
-        problem: The ``qpsolvers.Problem`` it was given (a copy, safe to keep).
-        status: The backend's status (e.g. ``"daqp exitflag -1 (infeasible)"``).
-        backend: The backend's name.
-    """
-
-    def __init__(self, message: str, problem: qpsolvers.Problem, status: str, backend: str) -> None:
-        super().__init__(message)
-        self.problem = problem
-        self.status = status
-        self.backend = backend
 
 
 def available_backends() -> tuple[str, ...]:
@@ -727,3 +716,18 @@ def _backend_status(solution: qpsolvers.Solution) -> str:
     if status is not None:
         return str(status)
     return "no solution found"
+
+
+def from_scenario(scenario: Scenario, robot: Robot) -> WeightedQP:
+    """The weighted QP mirror of eq. (11) with the scenario's backend, slack and fallback.
+
+    Registered as the resolver ``qp``.
+    """
+    from ..weights import scenario_weights
+
+    return WeightedQP(
+        weights=scenario_weights(scenario, robot),
+        backend=scenario.solver,
+        slack=scenario.slack,
+        fallback=scenario.fallback,
+    )
