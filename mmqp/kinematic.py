@@ -18,12 +18,11 @@ servos sustains with position, velocity and current read back every tick.
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .errors import ParameterError
+from .checks import check_number, reject
 
 if TYPE_CHECKING:
     from .limits import Limits
@@ -62,15 +61,14 @@ def check_gains(gains: np.ndarray | tuple[float, ...]) -> np.ndarray:
     """
     W = np.asarray(gains, dtype=float)
     if W.shape != (3,):
-        raise ParameterError(
-            f"error weights W_m = {np.asarray(gains).tolist()} must be 3 numbers (x, y, z)"
-        )
+        raise reject("error weights W_m", np.asarray(gains).tolist(), "3 numbers (x, y, z)")
     bad = ~((W > 0) & (W < 1))
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise ParameterError(
-            f"error weight W_m[{'xyz'[i]}] = {W[i]!r} is not accepted; each W_m must lie in the "
-            "open interval (0, 1) for the closed loop of eq. (19) to be stable"
+        raise reject(
+            f"error weight W_m[{'xyz'[i]}]",
+            float(W[i]),
+            "a number in the open interval (0, 1), for the closed loop of eq. (19) to be stable",
         )
     return W
 
@@ -159,11 +157,9 @@ class KinematicController:
         ahead: float = WINDOW_AHEAD,
         behind: float = WINDOW_BEHIND,
     ) -> None:
-        if not (isinstance(T0, (int, float)) and math.isfinite(T0) and T0 > 0):
-            raise ParameterError(f"T0 = {T0!r} is not accepted; the control period must be > 0 s")
+        check_number("T0", T0, 0.0, low_open=True, unit="s")
         for key, value in (("ahead", ahead), ("behind", behind)):
-            if not (math.isfinite(value) and value >= 0):
-                raise ParameterError(f"window {key} = {value!r} must be a finite number >= 0 m")
+            check_number(f"window {key}", value, 0.0, unit="m")
         self.robot = robot
         self.path = path
         self.speed_law = speed_law

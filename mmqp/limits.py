@@ -73,7 +73,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .actuators import ActuatorTable, load_actuator_table
-from .checks import check_flag
+from .checks import check_flag, check_number
 from .errors import ActuatorError, ParameterError
 from .resolve import Bounds
 from .weights import robot_actuators
@@ -286,14 +286,7 @@ class Limits:
             ParameterError: T0 is not a finite number > 0, q or v_prev has the wrong
                 shape or a non-finite entry, or accel_limit has not n entries.
         """
-        if (
-            isinstance(T0, bool)
-            or not isinstance(T0, (int, float))
-            or not (math.isfinite(T0) and T0 > 0)
-        ):
-            raise ParameterError(
-                f"T0 = {T0!r} is not accepted; the control period must be a finite number > 0 s"
-            )
+        check_number("T0", T0, 0.0, low_open=True, unit="s")
         n = robot.n
         # One scalar pass over these 8–10 floats: ~3× faster than NumPy's per-call overhead.
         if self.velocity:

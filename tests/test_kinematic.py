@@ -100,7 +100,7 @@ def test_gains_outside_the_open_unit_interval_are_rejected(bad):
 
 
 def test_gains_must_be_three(paper):
-    with pytest.raises(ParameterError, match=r"must be 3 numbers"):
+    with pytest.raises(ParameterError, match=r"W_m = .* is not accepted; accepted: 3 numbers"):
         check_gains((0.5, 0.5))
 
 

@@ -259,7 +259,9 @@ def test_robot_without_actuator_data_uses_the_rise_time_rule(tiago, accel):
 # ---------------------------------------------------------------------- errors
 @pytest.mark.parametrize("period", [0.0, -0.05, math.nan, math.inf, True, "0.05"])
 def test_bad_period(paper, period):
-    with pytest.raises(ParameterError, match=r"T0 = .*finite number > 0"):
+    with pytest.raises(
+        ParameterError, match=r"T0 = .* is not accepted; accepted: a number > 0 \[s\]"
+    ):
         Limits().bounds(paper, random_q(paper, np.random.default_rng(6)), None, period)
 
 

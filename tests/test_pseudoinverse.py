@@ -129,9 +129,15 @@ def test_bounds_that_exclude_zero_are_clipped_after_scaling():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"weights": np.array([1.0, -1.0])}, r"weights = \[1.0, -1.0\] are not accepted"),
+        (
+            {"weights": np.array([1.0, -1.0])},
+            r"weights = \[1.0, -1.0\] is not accepted; accepted: a \(n,\) array",
+        ),
         ({"damping": -0.1}, r"damping = -0.1 is not accepted"),
-        ({"damping": 0.1, "singular_threshold": 0.0}, r"singular_threshold = 0.0 must be > 0"),
+        (
+            {"damping": 0.1, "singular_threshold": 0.0},
+            r"singular_threshold = 0.0 is not accepted; accepted: a number > 0",
+        ),
     ],
 )
 def test_bad_parameters(kwargs, message):

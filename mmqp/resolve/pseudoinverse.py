@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-from ..errors import ParameterError
+from ..checks import check_number, reject
 from .base import Bounds, Resolution, Resolver, Status
 
 if TYPE_CHECKING:
@@ -78,19 +78,11 @@ class PseudoInverse(Resolver):
         if weights is not None:
             weights = np.asarray(weights, dtype=float)
             if weights.ndim != 1 or not np.all(np.isfinite(weights) & (weights > 0)):
-                raise ParameterError(
-                    f"weights = {weights.tolist()} are not accepted; give a (n,) array of "
-                    "finite numbers > 0"
-                )
+                raise reject("weights", weights.tolist(), "a (n,) array of finite numbers > 0")
         for key, value in (("damping", damping), ("singular_threshold", singular_threshold)):
-            if not (math.isfinite(value) and value >= 0):
-                raise ParameterError(
-                    f"{key} = {value!r} is not accepted; it must be a finite number >= 0"
-                )
+            check_number(key, value, 0.0)
         if damping > 0 and singular_threshold <= 0:
-            raise ParameterError(
-                f"singular_threshold = {singular_threshold!r} must be > 0 when damping > 0"
-            )
+            raise reject("singular_threshold", singular_threshold, "a number > 0 when damping > 0")
         self.weights = weights
         self._winv = None if weights is None else 1.0 / weights
         self.damping = float(damping)
