@@ -2,8 +2,8 @@
 
 The kinematic controller asks for the velocity v_c; the robot's own velocity loops
 follow a reference v_ref with their own dynamics, described by the velocity-input
-model of eq. (2), ``M v̇ + C v + g = v_ref`` (:mod:`mmqp.plant` derives M, C, g from
-the loops' gains). With the Euler acceleration (v(k) − v(k−1))/T0 (eq. 22) the
+model of eq. (2), ``M v̇ + C v + g = v_ref`` (:class:`InputModel`, below, derives M,
+C, g from the plant's loops' gains). With the Euler acceleration (v(k) − v(k−1))/T0 (eq. 22) the
 compensator picks v_ref so that the model reaches, after one period,
 
     v(k) = v_c(k) − W_v·ṽ(k−1),      ṽ = v_c − v                          (eq. 20)
@@ -27,7 +27,7 @@ plant's default loops, τ_v ≈ 8 ms against T0 = 50 ms), M/T0 ≈ 0.16 and eq. 
 for a small fraction of the change the loops would make on their own: the error
 grows (RMS 0.0064 without, 0.16 with compensation on the same run). Feeding the
 printed g = H⁻¹ḡ forward to servos with integral action is worse still: their
-integrators fight it (see :class:`mmqp.plant.InputModel`).
+integrators fight it (see :class:`InputModel`).
 
 Here v(k−1) is the velocity measured at the tick (the result of the previous
 command), and ṽ(k−1) = v_c(k−1) − v(k−1) the error it left. At the first tick after
@@ -40,12 +40,28 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
+from .actuators import ActuatorTable, load_actuator_table
+from .checks import check_flag
 from .errors import ParameterError
+from .plant.drive import YAW, build_drive
+from .plant.ground import com_in_base, ground_forces, wheel_loads, yaw_smoothing
+from .plant.options import PlantOptions
 
-__all__ = ["Compensator", "check_velocity_weights"]
+if TYPE_CHECKING:
+    from .robot import Robot
+
+__all__ = [
+    "Compensator",
+    "InputModel",
+    "VelocityInputModel",
+    "check_velocity_weights",
+    "velocity_input_model",
+]
 
 ModelFunction = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -86,7 +102,7 @@ class Compensator:
 
     Args:
         model_fn: (q, v) → (M (n, n), C·v (n,), g (n,)), the velocity-input model
-            of eq. (2) at the measured state, e.g. :class:`mmqp.plant.InputModel` on
+            of eq. (2) at the measured state, e.g. :class:`InputModel` on
             the controller's nominal robot.
         W_v: (n,) velocity-error weights, each in (0, 1), or one number for all.
         T0: Control period [s], > 0.
@@ -143,3 +159,133 @@ class Compensator:
         error = previous - v  # ṽ(k−1) = v_c(k−1) − v(k−1)
         M, Cv, g = self.model_fn(q, v)
         return M @ (v_c - self.W_v * error - v) / self.T0 + Cv + g
+
+
+class VelocityInputModel(NamedTuple):
+    """The velocity-input model of eq. (2), M v̇ + C v + g = v_ref, at one state.
+
+    Attributes:
+        M: (n, n) inertia of the model [s] (H⁻¹(M̄ + D)).
+        Cv: (n,) the velocity terms C·v, in the units of v.
+        g: (n,) the gravity term, in the units of v.
+    """
+
+    M: np.ndarray
+    Cv: np.ndarray
+    g: np.ndarray
+
+
+class InputModel:
+    """The velocity-input model (eq. 2) of a robot with the plant's velocity loops.
+
+    Derivation. Put the loops' proportional part, τ_m = K_P (A v_ref − A v) + I, into
+    the plant's equation (P1, :mod:`mmqp.plant.plant`), M̄ standing for the rigid bodies and
+    D = Aᵀ diag(J_a) A for the rotors (the plant's mass matrix is M̄ + D)::
+
+        Aᵀ K_P A v_ref = (M̄ + D) v̇ + (C̄ + Aᵀ diag(b) A + Aᵀ K_P A) v + ḡ
+                         + Aᵀ τ_c tanh(A v/ω_ε) − Q_g − Aᵀ I − d̄
+
+    With H = Aᵀ K_P A (constant, symmetric positive definite; block-diagonal: a 2 × 2
+    platform block and the arm's diagonal K_P) and P = H + Aᵀ diag(b) A (the loop's
+    own proportional action plus the motors' viscous friction)::
+
+        M = H⁻¹(M̄ + D),   C = H⁻¹(C̄ + P),   g = H⁻¹ ḡ,
+        d = H⁻¹(Aᵀ τ_c tanh(A v/ω_ε) − Q_g − Aᵀ I − d̄)
+
+    which is eq. (2) as corrected in the ERRATA. The integral term I and the Coulomb
+    and ground forces (not linear in v) are in d. How I is treated decides what the
+    compensator may use:
+
+    * ``integral_holds_loads=True`` (default): the servos' integral term holds the
+      static loads: in steady state (v̇ = 0, v = v_ref) it settles to exactly
+      A⁻ᵀ(C̄ v + ḡ + Aᵀ f(A v) − Q_g), so H⁻¹(C̄ + Aᵀ b A) v + g + d = 0 and the
+      model is ``M v̇ + v = v_ref``: M = H⁻¹(M̄ + D), C·v = v, g = 0. The integral's
+      growth within one control period (K_I·T0/2 against K_P, i.e. T0/(2 τ_i) = 50 %
+      with the default loops at T0 = 0.05 s) is neglected. A compensator that fed
+      g = H⁻¹ḡ forward to PI servos would fight their integrators: these integrate
+      v_ref − v until it is 0, and eq. (24) then settles with
+      ṽ = −T0 (I − W_v)⁻¹ (M̄ + D)⁻¹ (static load).
+    * ``integral_holds_loads=False``: the printed form, I left out (as for a purely
+      proportional servo): C·v = H⁻¹(C̄ v + Aᵀ(b ω + τ_c tanh(ω/ω_ε)) − Q_g) + v with
+      the Coulomb and ground forces lumped into C·v, and g = H⁻¹ ḡ.
+
+    The model is computed on the robot's own (nominal) Pinocchio model: with a plant
+    whose masses differ (``PlantOptions.mass_scale``) the controller keeps this one.
+
+    Args:
+        robot: The robot (its nominal model; its Data is used as scratch).
+        table: The actuator table; None for the shipped one.
+        options: The plant's options (loop gains, χ, friction, ground); None for the
+            defaults.
+        integral_holds_loads: See above.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        table: ActuatorTable | None = None,
+        options: PlantOptions | None = None,
+        *,
+        integral_holds_loads: bool = True,
+    ) -> None:
+        check_flag("integral_holds_loads", integral_holds_loads)
+        self.robot = robot
+        self.options = options if options is not None else PlantOptions()
+        table = table if table is not None else load_actuator_table()
+        self._drive = build_drive(robot, table, self.options)
+        d = self._drive
+        H = d.A.T @ (d.kp[:, None] * d.A)
+        H.flags.writeable = False
+        self.H = H
+        self._H_inv = np.linalg.inv(self.H)
+        self.integral_holds_loads = integral_holds_loads
+        self._mass = float(sum(inertia.mass for inertia in robot.model.inertias))
+        self._gravity = float(-robot.model.gravity.linear[2])
+
+    def __call__(self, q: np.ndarray, v: np.ndarray) -> VelocityInputModel:
+        """Return (M, C·v, g) at configuration q (nq,) and velocity v (n,)."""
+        d, H_inv = self._drive, self._H_inv
+        dyn = self.robot.dynamics(q, v)
+        M = H_inv @ (dyn.M + d.rotor_fix)
+        if self.integral_holds_loads:
+            return VelocityInputModel(M, np.array(v, dtype=float), np.zeros(self.robot.n))
+        omega = d.A @ v
+        eps = self.options.friction_speed
+        loads = d.A.T @ (d.b * omega + d.tc * np.tanh(omega / eps))
+        ground = ground_forces(d, self._loads(q))
+        loads += d.A.T @ (ground.rolling * np.tanh(omega / eps))
+        loads[YAW] += ground.moment * math.tanh(v[YAW] / yaw_smoothing(d))
+        return VelocityInputModel(M, H_inv @ (dyn.c + loads) + v, H_inv @ dyn.g)
+
+    def _loads(self, q: np.ndarray) -> np.ndarray:
+        m, data = self.robot.model, self.robot.data
+        com = pin.centerOfMass(m, data, q, False)
+        return wheel_loads(self._drive, self._mass, self._gravity, com_in_base(self.robot, com, q))
+
+
+def velocity_input_model(
+    robot: Robot,
+    q: np.ndarray,
+    v: np.ndarray,
+    options: PlantOptions | None = None,
+    *,
+    table: ActuatorTable | None = None,
+    integral_holds_loads: bool = True,
+) -> VelocityInputModel:
+    """Return the velocity-input model (eq. 2) (M, C·v, g) of ``robot`` at (q, v).
+
+    One-off form of :class:`InputModel` (whose docstring has the derivation); build an
+    ``InputModel`` once to evaluate it every tick.
+
+    Args:
+        robot: The robot (nominal model).
+        q: (nq,) configuration.
+        v: (n,) velocity [u m/s, ω rad/s, arm rad/s].
+        options: The plant's options; None for the defaults.
+        table: The actuator table; None for the shipped one.
+        integral_holds_loads: Whether the loops' integral terms hold the static loads.
+
+    Returns:
+        M (n, n) [s], C·v (n,) and g (n,) in the units of v.
+    """
+    return InputModel(robot, table, options, integral_holds_loads=integral_holds_loads)(q, v)

@@ -24,13 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamic import Compensator
+from .dynamic import Compensator, InputModel
 from .energy import EnergyMeter, EnergyModel
 from .errors import ConfigError, ParameterError, SimulationError, UnreachablePathError
 from .kinematic import KinematicController
 from .limits import Limits, default_accel_limit
 from .path import Path
-from .plant import InputModel, Plant, PlantOptions
+from .plant import Plant, PlantOptions
 from .presets import PRESET_NAMES, preset
 from .provenance import package_versions
 from .resolve import PseudoInverse, Resolver

@@ -7,8 +7,9 @@ import pinocchio as pin
 import pytest
 
 from mmqp.actuators import load_actuator_table
+from mmqp.dynamic import InputModel
 from mmqp.energy import EnergyMeter, EnergyModel
-from mmqp.plant import InputModel, Plant, PlantOptions
+from mmqp.plant import Plant, PlantOptions
 
 T0 = 0.05
 DURATION = 10.0

@@ -6,23 +6,24 @@ import copy
 import dataclasses
 import importlib
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from model_plant import ModelPlant
 
 from mmqp.actuators import load_actuator_table
+from mmqp.dynamic import InputModel, velocity_input_model
 from mmqp.errors import ParameterError, SimulationError
 from mmqp.plant import (
     FRICTION_SPEED,
     GROUND_MODELS,
-    InputModel,
-    ModelPlant,
     Plant,
     PlantOptions,
     default_track_factor,
     motor_map,
-    velocity_input_model,
 )
 
 T0 = 0.05
@@ -60,8 +61,19 @@ def mechanical_energy(robot, plant, q, v):
     return kinetic, pin.computePotentialEnergy(model, data, q)
 
 
+PLANT_MODULES = (
+    "mmqp.plant",
+    "mmqp.plant.options",
+    "mmqp.plant.drive",
+    "mmqp.plant.ground",
+    "mmqp.plant.stepping",
+    "mmqp.plant.plant",
+    "mmqp.dynamic",
+)
+
+
 def test_public_names_resolve_and_are_sorted():
-    for name in ("mmqp.plant", "mmqp.dynamic"):
+    for name in PLANT_MODULES:
         module = importlib.import_module(name)
 
         def key(n):
@@ -70,6 +82,34 @@ def test_public_names_resolve_and_are_sorted():
         assert module.__all__ == sorted(module.__all__, key=key), name
         for attr in module.__all__:
             assert hasattr(module, attr), f"{name}.{attr}"
+
+
+@pytest.mark.parametrize(
+    "statement",
+    [
+        "import mmqp.plant.options",
+        "from mmqp.plant.options import GROUND_MODELS",
+        "from mmqp.plant import GROUND_MODELS, PlantOptions",
+    ],
+)
+def test_options_load_without_pinocchio(statement):
+    """The options (GROUND_MODELS, which the scenario layer reads) do not import the dynamics."""
+    probe = "print('pinocchio' in sys.modules, 'mmqp.plant.plant' in sys.modules)"
+    code = f"import sys; {statement}; {probe}"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+
+
+def test_lazy_names_are_the_submodules_and_unknown_names_raise():
+    plant_package = importlib.import_module("mmqp.plant")
+    from mmqp.plant import options
+    from mmqp.plant import plant as plant_module
+
+    assert plant_package.Plant is plant_module.Plant
+    assert plant_package.GROUND_MODELS is options.GROUND_MODELS
+    assert set(plant_package.__all__) <= set(dir(plant_package))
+    with pytest.raises(AttributeError, match=r"'mmqp.plant' has no attribute 'InputModel'"):
+        plant_package.InputModel  # noqa: B018
 
 
 def test_friction_smoothing_is_the_energy_meters():
@@ -456,6 +496,14 @@ def test_non_finite_state_names_the_step(paper, table):
     assert np.all(np.isfinite(plant.q)) and np.all(np.isfinite(plant.v))
 
 
+def test_bad_step_arrays_are_named(paper, table):
+    plant = Plant(paper, table)
+    with pytest.raises(ParameterError, match=r"v_ref.shape = \(3,\) is not accepted; .* \(8,\)"):
+        plant.step(np.zeros(3), T0)
+    with pytest.raises(ParameterError, match=r"torque = .* accepted: a finite array of shape"):
+        plant.step(np.zeros(paper.n), T0, torque=np.zeros(2))
+
+
 def test_non_finite_reference_is_refused(paper, table):
     plant = Plant(paper, table)
     plant.reset(paper.configuration(0.0, 0.0, 0.0, ARM_OUT))
@@ -468,21 +516,25 @@ def test_non_finite_reference_is_refused(paper, table):
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        (dict(dt=0.0), r"dt = 0.0 is out of range; accepted: a finite number > 0"),
-        (dict(dt=-1e-3), r"dt = -0.001 is out of range"),
-        (dict(ground="mud"), r"ground = 'mud' is not a ground model; accepted: kozlowski"),
-        (dict(track_factor=0.5), r"track_factor = 0.5 is out of range; accepted: .* >= 1"),
-        (dict(rolling_resistance=-0.01), r"rolling_resistance = -0.01 is out of range"),
-        (dict(lateral_friction=-0.6), r"lateral_friction = -0.6 is out of range"),
-        (dict(kp=(104.0, 0.0)), r"kp\[1\] = 0.0 is out of range; accepted: a finite number > 0"),
-        (dict(ki=(-1.0,)), r"ki\[0\] = -1.0 is out of range"),
-        (dict(integral_time=0), r"integral_time = 0 is out of range"),
-        (dict(friction_speed=0.0), r"friction_speed = 0.0 is out of range"),
-        (dict(mass_scale=-1.2), r"mass_scale = -1.2 is out of range"),
-        (dict(disturbance=(1.0, -2.0)), r"disturbance\[1\] = -2.0 is out of range"),
-        (dict(dynamics_every=0), r"dynamics_every = 0; accepted: an integer >= 1"),
-        (dict(motor_friction="yes"), r"motor_friction = 'yes'; accepted: True or False"),
-        (dict(seed=1.5), r"seed = 1.5; accepted: an integer"),
+        (dict(dt=0.0), r"dt = 0.0 is not accepted; accepted: a number > 0 \[s\]"),
+        (dict(dt=-1e-3), r"dt = -0.001 is not accepted; accepted: a number > 0"),
+        (
+            dict(ground="mud"),
+            r"ground = 'mud' is not accepted; accepted: one of kozlowski, slip, none",
+        ),
+        (dict(track_factor=0.5), r"track_factor = 0.5 is not accepted; accepted: a number >= 1"),
+        (dict(rolling_resistance=-0.01), r"rolling_resistance = -0.01 is not accepted; .* >= 0"),
+        (dict(lateral_friction=-0.6), r"lateral_friction = -0.6 is not accepted; .* >= 0"),
+        (dict(kp=(104.0, 0.0)), r"kp\[1\] = 0.0 is not accepted; accepted: a number > 0"),
+        (dict(kp=5.0), r"kp = 5.0 is not accepted; accepted: a sequence of numbers"),
+        (dict(ki=(-1.0,)), r"ki\[0\] = -1.0 is not accepted; accepted: a number > 0"),
+        (dict(integral_time=0), r"integral_time = 0 is not accepted; accepted: a number > 0"),
+        (dict(friction_speed=0.0), r"friction_speed = 0.0 is not accepted; .* > 0 \[rad/s\]"),
+        (dict(mass_scale=-1.2), r"mass_scale = -1.2 is not accepted; accepted: a number > 0"),
+        (dict(disturbance=(1.0, -2.0)), r"disturbance\[1\] = -2.0 is not accepted; .* >= 0"),
+        (dict(dynamics_every=0), r"dynamics_every = 0 is not accepted; accepted: an integer >= 1"),
+        (dict(motor_friction="yes"), r"motor_friction = 'yes' is not accepted; .* true or false"),
+        (dict(seed=1.5), r"seed = 1.5 is not accepted; accepted: an integer"),
     ],
 )
 def test_bad_options_are_named(options, message):
@@ -493,11 +545,11 @@ def test_bad_options_are_named(options, message):
 @pytest.mark.parametrize(
     ("key", "value", "message"),
     [
-        ("k_t", 0.0, r"actuator 'joint2' k_t = 0.0 is out of range; accepted: .* > 0"),
-        ("resistance", -0.3, r"actuator 'joint2' resistance = -0.3 is out of range"),
-        ("coulomb_friction", -1.0, r"actuator 'joint2' coulomb_friction = -1.0 is out of range"),
-        ("viscous_friction", -0.1, r"actuator 'joint2' viscous_friction = -0.1 is out of range"),
-        ("rotor_inertia", -0.5, r"actuator 'joint2' rotor_inertia = -0.5 is out of range"),
+        ("k_t", 0.0, r"actuator 'joint2': k_t = 0.0 is not accepted; accepted: a number > 0"),
+        ("resistance", -0.3, r"actuator 'joint2': resistance = -0.3 is not accepted; .* > 0"),
+        ("coulomb_friction", -1.0, r"'joint2': coulomb_friction = -1.0 is not accepted; .*>= 0"),
+        ("viscous_friction", -0.1, r"'joint2': viscous_friction = -0.1 is not accepted; .*>= 0"),
+        ("rotor_inertia", -0.5, r"'joint2': rotor_inertia = -0.5 is not accepted; .* >= 0"),
     ],
 )
 def test_bad_actuator_constants_are_named(paper, table, key, value, message):
@@ -510,12 +562,18 @@ def test_bad_actuator_constants_are_named(paper, table, key, value, message):
 
 
 def test_wrong_number_of_gains(paper, table):
-    with pytest.raises(ParameterError, match=r"PlantOptions.kp has 2 entries; accepted: one per"):
+    with pytest.raises(
+        ParameterError,
+        match=r"PlantOptions.kp = \(1.0, 2.0\) is not accepted; accepted: one gain per actuator",
+    ):
         Plant(paper, table, PlantOptions(kp=(1.0, 2.0)))
 
 
 def test_wrong_disturbance_length(paper, table):
-    with pytest.raises(ParameterError, match=r"disturbance has 2 entries; accepted: one amplitude"):
+    with pytest.raises(
+        ParameterError,
+        match=r"disturbance = \(1.0, 2.0\) is not accepted; accepted: one amplitude per .* \(8\)",
+    ):
         Plant(paper, table, PlantOptions(disturbance=(1.0, 2.0)))
 
 
@@ -524,7 +582,10 @@ def test_negative_link_mass(paper, table):
     bad.model = pin.Model(paper.model)
     inertia = bad.model.inertias[3]
     bad.model.inertias[3] = pin.Inertia(-1.0, inertia.lever, inertia.inertia)
-    with pytest.raises(ParameterError, match=r"body '.*' of robot 'paper' has mass -1.0"):
+    with pytest.raises(
+        ParameterError,
+        match=r"robot 'paper': mass of body '.*' = -1.0 is not accepted; accepted: a number >= 0",
+    ):
         Plant(bad, table)
 
 
@@ -536,16 +597,20 @@ def test_table_that_does_not_fit_the_robot(tiago, table):
 @pytest.mark.parametrize("T0_bad", [0.0505, 0.0004, 0.0, -0.05])
 def test_period_must_be_whole_steps(paper, table, T0_bad):
     plant = Plant(paper, table)
-    with pytest.raises(ParameterError, match=r"T0 = "):
+    with pytest.raises(ParameterError, match=rf"T0 = {T0_bad} is not accepted; accepted: "):
         plant.step(np.zeros(paper.n), T0_bad)
 
 
 def test_reset_refuses_bad_states(paper, table):
     plant = Plant(paper, table)
-    with pytest.raises(ParameterError, match=r"q = .* accepted: a finite array of shape \(18,\)"):
+    with pytest.raises(
+        ParameterError, match=r"q = .* is not accepted; accepted: a finite array of shape \(18,\)"
+    ):
         plant.reset(np.zeros(3))
     q = paper.configuration(0.0, 0.0, 0.0, ARM_OUT)
-    with pytest.raises(ParameterError, match=r"v = .* accepted: a finite array of shape \(8,\)"):
+    with pytest.raises(
+        ParameterError, match=r"v = .* is not accepted; accepted: a finite array of shape \(8,\)"
+    ):
         plant.reset(q, np.full(paper.n, np.inf))
 
 
@@ -563,5 +628,7 @@ def test_model_plant_refuses_bad_states(paper, table):
 
 
 def test_input_model_flag_must_be_a_bool(paper, table):
-    with pytest.raises(ParameterError, match=r"integral_holds_loads = 1; accepted: True or False"):
+    with pytest.raises(
+        ParameterError, match=r"integral_holds_loads = 1 is not accepted; accepted: true or false"
+    ):
         InputModel(paper, table, integral_holds_loads=1)
