@@ -46,8 +46,7 @@ import numpy as np
 import pinocchio as pin
 
 from .actuators import ActuatorTable, load_actuator_table
-from .checks import check_flag
-from .errors import ParameterError
+from .checks import accepted_number, check_flag, check_number, reject
 from .plant.drive import YAW, build_drive
 from .plant.ground import com_in_base, ground_forces, wheel_loads, yaw_smoothing
 from .plant.options import PlantOptions
@@ -62,6 +61,12 @@ __all__ = [
     "check_velocity_weights",
     "velocity_input_model",
 ]
+
+#: What each velocity-error weight accepts.
+_WEIGHT_ACCEPTED = (
+    accepted_number(0.0, 1.0, low_open=True, high_open=True)
+    + " (eq. 25: the velocity error ṽ(k) = W_v ṽ(k−1) decays only then)"
+)
 
 ModelFunction = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -79,20 +84,12 @@ def check_velocity_weights(W_v: object) -> np.ndarray:
     """
     values = np.atleast_1d(np.asarray(W_v, dtype=object))
     if values.ndim != 1 or values.size == 0:
-        raise ParameterError(
-            f"W_v = {W_v!r}; accepted: one number in (0, 1) or a 1-D sequence of them"
-        )
+        raise reject("W_v", W_v, "one number in (0, 1) or a 1-D sequence of them")
     out = np.empty(values.size)
     for i, w in enumerate(values):
-        if isinstance(w, bool) or not isinstance(w, numbers.Real):
-            raise ParameterError(f"W_v[{i}] = {w!r} is not a number; accepted: 0 < w < 1 (eq. 25)")
-        x = float(w)
-        if not (math.isfinite(x) and 0.0 < x < 1.0):
-            raise ParameterError(
-                f"W_v[{i}] = {w!r} is outside (0, 1); every weight must satisfy 0 < w < 1 "
-                "so that the velocity error ṽ(k) = W_v ṽ(k−1) decays (eq. 25)"
-            )
-        out[i] = x
+        if isinstance(w, bool) or not isinstance(w, numbers.Real) or not 0.0 < float(w) < 1.0:
+            raise reject(f"W_v[{i}]", w, _WEIGHT_ACCEPTED)
+        out[i] = float(w)
     out.flags.writeable = False
     return out
 
@@ -118,14 +115,8 @@ class Compensator:
     ) -> None:
         self.model_fn = model_fn
         self.W_v = check_velocity_weights(W_v)
-        if isinstance(T0, bool) or not isinstance(T0, numbers.Real):
-            raise ParameterError(f"T0 = {T0!r}; accepted: a finite number > 0 [s]")
-        if not (math.isfinite(float(T0)) and float(T0) > 0.0):
-            raise ParameterError(f"T0 = {T0!r} is out of range; accepted: a finite number > 0 [s]")
-        self.T0 = float(T0)
-        if not isinstance(enabled, bool):
-            raise ParameterError(f"enabled = {enabled!r}; accepted: True or False")
-        self.enabled = enabled
+        self.T0 = check_number("T0", T0, 0.0, low_open=True, unit="s")
+        self.enabled = check_flag("enabled", enabled)
         self._v_c_prev: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -148,10 +139,9 @@ class Compensator:
         n = self.W_v.size
         if self.W_v.size == 1 and v.shape == v_c.shape and v.ndim == 1:
             n = v.size
-        if v.shape != (n,) or v_c.shape != (n,):
-            raise ParameterError(
-                f"v has shape {v.shape} and v_c {v_c.shape}; accepted: ({n},) as W_v"
-            )
+        for name, array in (("v", v), ("v_c", v_c)):
+            if array.shape != (n,):
+                raise reject(f"{name}.shape", array.shape, f"({n},), the shape of W_v")
         previous = v_c if self._v_c_prev is None else self._v_c_prev
         self._v_c_prev = v_c.copy()
         if not self.enabled:

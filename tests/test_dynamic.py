@@ -134,14 +134,14 @@ def test_compensator_law_and_first_tick(paper):
 @pytest.mark.parametrize(
     ("W_v", "message"),
     [
-        (0.0, r"W_v\[0\] = 0.0 is outside \(0, 1\)"),
-        (1.0, r"W_v\[0\] = 1.0 is outside \(0, 1\)"),
-        ([0.5, 0.5, -0.1], r"W_v\[2\] = -0.1 is outside \(0, 1\)"),
-        ([0.5, 1.5], r"W_v\[1\] = 1.5 is outside \(0, 1\)"),
-        ([0.5, float("nan")], r"W_v\[1\] = nan is outside \(0, 1\)"),
-        ([0.5, "a"], r"W_v\[1\] = 'a' is not a number"),
-        ([True], r"W_v\[0\] = True is not a number"),
-        ([], r"W_v = \[\]; accepted"),
+        (0.0, r"W_v\[0\] = 0.0 is not accepted; accepted: a number in \(0, 1\)"),
+        (1.0, r"W_v\[0\] = 1.0 is not accepted; accepted: a number in \(0, 1\)"),
+        ([0.5, 0.5, -0.1], r"W_v\[2\] = -0.1 is not accepted; accepted: a number in \(0, 1\)"),
+        ([0.5, 1.5], r"W_v\[1\] = 1.5 is not accepted; accepted: a number in \(0, 1\)"),
+        ([0.5, float("nan")], r"W_v\[1\] = nan is not accepted; accepted: a number in \(0, 1\)"),
+        ([0.5, "a"], r"W_v\[1\] = 'a' is not accepted; accepted: a number in \(0, 1\)"),
+        ([True], r"W_v\[0\] = True is not accepted; accepted: a number in \(0, 1\)"),
+        ([], r"W_v = \[\] is not accepted; accepted: one number in \(0, 1\)"),
     ],
 )
 def test_weights_outside_the_unit_interval_are_rejected(W_v, message):
@@ -153,18 +153,23 @@ def test_weights_outside_the_unit_interval_are_rejected(W_v, message):
 
 @pytest.mark.parametrize("T0_bad", [0.0, -0.05, float("inf"), "0.05"])
 def test_bad_period(T0_bad):
-    with pytest.raises(ParameterError, match=r"T0 = "):
+    with pytest.raises(ParameterError, match=r"T0 = .* is not accepted; accepted: a number > 0"):
         Compensator(lambda q, v: None, 0.5, T0_bad)
 
 
 def test_shape_mismatch(paper):
     comp = Compensator(lambda q, v: None, W_V, T0)
     with pytest.raises(
-        ParameterError, match=r"v has shape \(3,\) and v_c \(8,\); accepted: \(8,\)"
+        ParameterError,
+        match=r"v.shape = \(3,\) is not accepted; accepted: \(8,\), the shape of W_v",
     ):
         comp(None, np.zeros(3), np.zeros(paper.n))
+    with pytest.raises(ParameterError, match=r"v_c.shape = \(2,\) is not accepted"):
+        comp(None, np.zeros(paper.n), np.zeros(2))
 
 
 def test_enabled_must_be_a_bool():
-    with pytest.raises(ParameterError, match=r"enabled = 1; accepted: True or False"):
+    with pytest.raises(
+        ParameterError, match=r"enabled = 1 is not accepted; accepted: true or false"
+    ):
         Compensator(lambda q, v: None, 0.5, T0, enabled=1)
