@@ -21,10 +21,21 @@ package resource ``mmqp.urdf/actuators.toml``) with this layout::
 
     [actuators.<name>]                 # one table per motor
     model = "H54-200-S500-R"
-    joint = "joint1"                   # URDF joint it drives, or "left"/"right"
+    role = "arm"                       # optional: "drive-left", "drive-right" or "arm"
+    joint = "joint1"                   # the URDF joint it drives (role "arm")
     gear_ratio = 501.923
     k_t = 5.843                        # ... every key of ActuatorSpec, see there
     source = "..."
+
+Roles. Each actuator has a role (:data:`ACTUATOR_ROLES`): ``"drive-left"`` and
+``"drive-right"`` are the platform's side motors (one of each; each drives the wheels of
+its side through the chain), ``"arm"`` a motor turning the URDF joint ``joint`` 1:1.
+A side motor's ``joint`` is only its label (``"left"``, ``"left_track"``, ...). The
+key ``role`` may be left out: it then follows from ``joint``
+(:func:`default_role`: ``"left"`` → ``"drive-left"``, ``"right"`` → ``"drive-right"``,
+anything else → ``"arm"``), so tables written before roles existed load unchanged.
+The plant, the energy weighting and the acceleration limits find the side motors by
+role, never by name.
 
 Every figure is referred to the output shaft, after the servo's gearbox. The electrical
 model they parameterise (steady state) is ``i = (tau + b*w + tau_c) / k_t`` and
@@ -34,14 +45,13 @@ model they parameterise (steady state) is ``i = (tau + b*w + tau_c) / k_t`` and
 from __future__ import annotations
 
 import importlib.resources
-import math
-import numbers
 import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .checks import check_choice, check_number, check_string, one_of, reject
 from .errors import ActuatorError
 
 if sys.version_info >= (3, 11):
@@ -50,15 +60,40 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 __all__ = [
+    "ACTUATOR_ROLES",
+    "DRIVE_ROLES",
+    "ROLE_ARM",
+    "ROLE_DRIVE_LEFT",
+    "ROLE_DRIVE_RIGHT",
     "ActuatorSpec",
     "ActuatorTable",
+    "default_role",
     "load_actuator_table",
 ]
 
-_RULE_TEXT = {
-    "positive": "a finite number > 0",
-    "non_negative": "a finite number >= 0",
-    "efficiency": "a number in (0, 1]",
+#: Role of the platform's left side motor.
+ROLE_DRIVE_LEFT = "drive-left"
+
+#: Role of the platform's right side motor.
+ROLE_DRIVE_RIGHT = "drive-right"
+
+#: Role of a motor that turns one arm joint.
+ROLE_ARM = "arm"
+
+#: The platform's side motors' roles, left then right (one actuator each at most).
+DRIVE_ROLES = (ROLE_DRIVE_LEFT, ROLE_DRIVE_RIGHT)
+
+#: Every role an actuator may have.
+ACTUATOR_ROLES = (*DRIVE_ROLES, ROLE_ARM)
+
+#: ``joint`` values that imply a drive role when ``role`` is left out (the old layout).
+_LEGACY_SIDES = {"left": ROLE_DRIVE_LEFT, "right": ROLE_DRIVE_RIGHT}
+
+#: rule -> the range check_number applies (low, high, low_open).
+_RULES: dict[str, tuple[float, float | None, bool]] = {
+    "positive": (0.0, None, True),
+    "non_negative": (0.0, None, False),
+    "efficiency": (0.0, 1.0, True),
 }
 
 # key -> (rule, unit); rule is "positive" or "non_negative".
@@ -76,6 +111,7 @@ _SPEC_NUMBERS: dict[str, tuple[str, str]] = {
     "mass": ("non_negative", "[kg]"),
 }
 _SPEC_STRINGS = ("model", "joint", "source")
+_SPEC_OPTIONAL = ("role",)
 
 _PLATFORM_NUMBERS: dict[str, tuple[str, str]] = {
     "chain_ratio": ("positive", "[-]"),
@@ -89,11 +125,12 @@ _PLATFORM_NUMBERS: dict[str, tuple[str, str]] = {
 _TOP_KEYS = ("actuators", "bus_voltage", "drive", "platform")
 _DRIVE_KEYS = ("efficiency", "electronics_power", "source")
 _PLATFORM_KEYS = (*_PLATFORM_NUMBERS, "source")
-_SPEC_KEYS = ("model", "joint", *_SPEC_NUMBERS, "source")
+_SPEC_KEYS = ("model", "joint", *_SPEC_NUMBERS, "source", *_SPEC_OPTIONAL)
 
 
-def _accepted(rule: str, unit: str) -> str:
-    return f"{_RULE_TEXT[rule]} {unit}"
+def _prefix(where: str) -> str:
+    """The message prefix of a place: ``"file: [drive] "`` or ``"actuator 'left': "``."""
+    return f"{where} " if where.endswith("]") else f"{where}: "
 
 
 def _check_number(value: Any, key: str, rule: str, unit: str, where: str) -> float:
@@ -103,47 +140,53 @@ def _check_number(value: Any, key: str, rule: str, unit: str, where: str) -> flo
         value: The raw value (from TOML or a constructor).
         key: Its key, for the message.
         rule: ``"positive"``, ``"non_negative"`` or ``"efficiency"`` (in (0, 1]).
-        unit: Its unit, for the message.
+        unit: Its unit (``"[V]"``), for the message.
         where: The file and table (or the object) holding it, for the message.
 
     Returns:
         The value as a float.
 
     Raises:
-        ActuatorError: If the value is not a real number or breaks the rule.
+        ActuatorError: If the value is not a finite real number or breaks the rule.
     """
-    accepted = _accepted(rule, unit)
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ActuatorError(
-            f"{where}: key {key!r} = {value!r} has type {type(value).__name__}; "
-            f"accepted: {accepted}"
-        )
-    number = float(value)
-    ok = (
-        math.isfinite(number)
-        and {
-            "positive": number > 0.0,
-            "non_negative": number >= 0.0,
-            "efficiency": 0.0 < number <= 1.0,
-        }[rule]
+    low, high, low_open = _RULES[rule]
+    return check_number(
+        key,
+        value,
+        low,
+        high,
+        low_open=low_open,
+        unit=unit.strip("[]"),
+        error=ActuatorError,
+        where=_prefix(where),
     )
-    if not ok:
-        raise ActuatorError(
-            f"{where}: key {key!r} = {value!r} is out of range; accepted: {accepted}"
-        )
-    return number
 
 
 def _check_string(value: Any, key: str, where: str, *, allow_empty: bool = True) -> str:
-    if not isinstance(value, str):
-        raise ActuatorError(
-            f"{where}: key {key!r} = {value!r} has type {type(value).__name__}; accepted: a string"
-        )
-    if not allow_empty and not value.strip():
-        raise ActuatorError(
-            f"{where}: key {key!r} = {value!r} is empty; accepted: a non-empty string"
-        )
-    return value
+    """Return ``value`` if it is a string (non-blank unless ``allow_empty``), or raise."""
+    if allow_empty:
+        if not isinstance(value, str):
+            raise reject(key, value, "a string", error=ActuatorError, where=_prefix(where))
+        return value
+    if isinstance(value, str) and not value.strip():
+        raise reject(key, value, "a non-empty string", error=ActuatorError, where=_prefix(where))
+    return check_string(key, value, error=ActuatorError, where=_prefix(where))
+
+
+def default_role(joint: str) -> str:
+    """Return the role an actuator has when its table gives none: from its ``joint``.
+
+    Args:
+        joint: The actuator's ``joint``.
+
+    Returns:
+        ``"drive-left"`` for ``"left"``, ``"drive-right"`` for ``"right"``, else ``"arm"``.
+    """
+    return _LEGACY_SIDES.get(joint, ROLE_ARM)
+
+
+def _check_role(value: Any, where: str) -> str:
+    return check_choice("role", value, ACTUATOR_ROLES, error=ActuatorError, where=_prefix(where))
 
 
 @dataclass(frozen=True)
@@ -158,7 +201,8 @@ class ActuatorSpec:
     Attributes:
         name: Key of the actuator in the table (``"left"``, ``"joint1"``, ...).
         model: Servo model, e.g. ``"H54-200-S500-R"``.
-        joint: URDF joint it drives, or ``"left"``/``"right"`` for a platform side.
+        joint: For role ``"arm"`` the URDF joint it drives; for a drive role the label
+            of its platform side (``"left"``, ``"left_track"``, ...).
         gear_ratio: Servo gearbox reduction, motor speed / output speed [-].
         k_t: Torque constant at the output shaft [N·m/A].
         resistance: Winding (terminal) resistance [Ω].
@@ -171,11 +215,14 @@ class ActuatorSpec:
         speed_limit: Largest output speed at the table's bus voltage [rad/s].
         mass: Mass of the servo [kg].
         source: Where each figure comes from, and how derived ones were derived.
+        role: One of :data:`ACTUATOR_ROLES`; None (the default) for
+            :func:`default_role` of ``joint``. Always a role after construction.
 
     Raises:
         ActuatorError: On construction, if a figure is not a finite number, or is not
             positive (gear ratio, k_t, resistance, k_e, limits) or is negative (friction,
-            inertia, standby current, mass), or a name is empty.
+            inertia, standby current, mass), a name is empty, or the role is not one of
+            :data:`ACTUATOR_ROLES`.
     """
 
     name: str
@@ -193,6 +240,7 @@ class ActuatorSpec:
     speed_limit: float
     mass: float
     source: str = ""
+    role: str | None = None
 
     def __post_init__(self) -> None:
         where = f"actuator {self.name!r}"
@@ -200,6 +248,8 @@ class ActuatorSpec:
         _check_string(self.model, "model", where, allow_empty=False)
         _check_string(self.joint, "joint", where, allow_empty=False)
         _check_string(self.source, "source", where)
+        role = default_role(self.joint) if self.role is None else self.role
+        object.__setattr__(self, "role", _check_role(role, where))
         for key, (rule, unit) in _SPEC_NUMBERS.items():
             object.__setattr__(self, key, _check_number(getattr(self, key), key, rule, unit, where))
 
@@ -294,6 +344,13 @@ class ActuatorTable:
                         f"distinct {attr} per actuator"
                     )
                 seen.add(value)
+        for role in DRIVE_ROLES:
+            holders = [spec.name for spec in actuators if spec.role == role]
+            if len(holders) > 1:
+                raise ActuatorError(
+                    f"{where}: actuators {', '.join(holders)} all have role {role!r}; "
+                    "accepted: at most one actuator per drive role"
+                )
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -317,8 +374,27 @@ class ActuatorTable:
                 return spec
         raise ActuatorError(f"no actuator named {name!r}; valid names: {', '.join(self.names)}")
 
+    def by_role(self, role: str) -> ActuatorSpec:
+        """The platform side motor of ``role``.
+
+        Args:
+            role: One of :data:`DRIVE_ROLES`.
+
+        Returns:
+            Its spec.
+
+        Raises:
+            ActuatorError: If ``role`` is not a drive role, or no actuator has it.
+        """
+        check_choice("role", role, DRIVE_ROLES, error=ActuatorError)
+        for spec in self.actuators:
+            if spec.role == role:
+                return spec
+        roles = ", ".join(f"{spec.name}: {spec.role}" for spec in self.actuators)
+        raise ActuatorError(f"no actuator has role {role!r}; the table's roles: {roles}")
+
     def by_joint(self, joint: str) -> ActuatorSpec:
-        """The actuator driving ``joint`` (a URDF joint name, or ``"left"``/``"right"``).
+        """The actuator whose ``joint`` is ``joint`` (a URDF joint, or a side's label).
 
         Args:
             joint: The joint name.
@@ -341,23 +417,26 @@ def _require_table(parent: dict[str, Any], key: str, where: str) -> dict[str, An
         raise ActuatorError(f"{where} is missing table [{key}]; it is required")
     value = parent[key]
     if not isinstance(value, dict):
-        raise ActuatorError(
-            f"{where}: key {key!r} = {value!r} has type {type(value).__name__}; "
-            f"accepted: a table [{key}]"
-        )
+        raise reject(key, value, f"a table [{key}]", error=ActuatorError, where=_prefix(where))
     return value
 
 
-def _check_keys(table: dict[str, Any], accepted: tuple[str, ...], where: str) -> None:
+def _check_keys(
+    table: dict[str, Any],
+    accepted: tuple[str, ...],
+    where: str,
+    optional: tuple[str, ...] = (),
+) -> None:
     for key in table:
         if key not in accepted:
             raise ActuatorError(
                 f"{where} has unknown key {key!r}; accepted keys: {', '.join(accepted)}"
             )
-    for key in accepted:
+    required = [key for key in accepted if key not in optional]
+    for key in required:
         if key not in table:
             raise ActuatorError(
-                f"{where} is missing key {key!r}; required keys: {', '.join(accepted)}"
+                f"{where} is missing key {key!r}; required keys: {', '.join(required)}"
             )
 
 
@@ -383,45 +462,63 @@ def _parse(data: dict[str, Any], origin: str) -> ActuatorTable:
     }
     platform_source = _check_string(platform["source"], "source", platform_where)
 
-    actuators_raw = _require_table(data, "actuators", origin)
-    if not actuators_raw:
+    actuators = _parse_actuators(_require_table(data, "actuators", origin), origin)
+    return ActuatorTable(
+        bus_voltage=bus_voltage,
+        drive_efficiency=efficiency,
+        electronics_power=electronics,
+        actuators=actuators,
+        drive_source=drive_source,
+        platform_source=platform_source,
+        **plat,
+    )
+
+
+def _parse_actuators(raw: dict[str, Any], origin: str) -> tuple[ActuatorSpec, ...]:
+    """The [actuators.<name>] tables, in file order; joints and drive roles distinct."""
+    if not raw:
         raise ActuatorError(
             f"{origin}: [actuators] is empty; accepted: one [actuators.<name>] table per motor"
         )
     specs = []
     joints: dict[str, str] = {}
-    for name, entry in actuators_raw.items():
-        where = f"{origin}: [actuators.{name}]"
-        if not isinstance(entry, dict):
-            raise ActuatorError(
-                f"{origin}: key 'actuators.{name}' = {entry!r} has type "
-                f"{type(entry).__name__}; accepted: a table [actuators.{name}]"
+    drive_roles: dict[str, str] = {}
+    for name, entry in raw.items():
+        spec = _parse_actuator(name, entry, origin)
+        where = _prefix(f"{origin}: [actuators.{name}]")
+        if spec.joint in joints:
+            accepted = f"a joint no other actuator drives ([actuators.{joints[spec.joint]}] does)"
+            raise reject("joint", spec.joint, accepted, error=ActuatorError, where=where)
+        if spec.role in drive_roles:
+            accepted = (
+                f"{one_of(ACTUATOR_ROLES)}, each drive role once "
+                f"([actuators.{drive_roles[spec.role]}] has it)"
             )
-        _check_keys(entry, _SPEC_KEYS, where)
-        values: dict[str, Any] = {
-            key: _check_string(entry[key], key, where, allow_empty=key == "source")
-            for key in _SPEC_STRINGS
-        }
-        for key, (rule, unit) in _SPEC_NUMBERS.items():
-            values[key] = _check_number(entry[key], key, rule, unit, where)
-        joint = values["joint"]
-        if joint in joints:
-            raise ActuatorError(
-                f"{where}: key 'joint' = {joint!r} is already driven by "
-                f"[actuators.{joints[joint]}]; accepted: a distinct joint per actuator"
-            )
-        joints[joint] = name
-        specs.append(ActuatorSpec(name=name, **values))
+            raise reject("role", spec.role, accepted, error=ActuatorError, where=where)
+        joints[spec.joint] = name
+        if spec.role in DRIVE_ROLES:
+            drive_roles[spec.role] = name
+        specs.append(spec)
+    return tuple(specs)
 
-    return ActuatorTable(
-        bus_voltage=bus_voltage,
-        drive_efficiency=efficiency,
-        electronics_power=electronics,
-        actuators=tuple(specs),
-        drive_source=drive_source,
-        platform_source=platform_source,
-        **plat,
-    )
+
+def _parse_actuator(name: str, entry: Any, origin: str) -> ActuatorSpec:
+    """One [actuators.<name>] table, every value checked with the file and table named."""
+    where = f"{origin}: [actuators.{name}]"
+    if not isinstance(entry, dict):
+        accepted = f"a table [actuators.{name}]"
+        raise reject(
+            f"actuators.{name}", entry, accepted, error=ActuatorError, where=_prefix(origin)
+        )
+    _check_keys(entry, _SPEC_KEYS, where, optional=_SPEC_OPTIONAL)
+    values: dict[str, Any] = {
+        key: _check_string(entry[key], key, where, allow_empty=key == "source")
+        for key in _SPEC_STRINGS
+    }
+    values["role"] = _check_role(entry["role"], where) if "role" in entry else None
+    for key, (rule, unit) in _SPEC_NUMBERS.items():
+        values[key] = _check_number(entry[key], key, rule, unit, where)
+    return ActuatorSpec(name=name, **values)
 
 
 def load_actuator_table(path: str | os.PathLike[str] | None = None) -> ActuatorTable:

@@ -61,8 +61,9 @@ import math
 
 import numpy as np
 
-from .actuators import ActuatorSpec, ActuatorTable, load_actuator_table
-from .errors import ActuatorError, ParameterError
+from .actuators import DRIVE_ROLES, ROLE_ARM, ActuatorSpec, ActuatorTable, load_actuator_table
+from .checks import check_choice, check_number, reject
+from .errors import ActuatorError
 from .robot import Robot
 
 __all__ = [
@@ -82,8 +83,8 @@ WEIGHTING_NAMES = ("identity", "platform", "energy")
 #: Cost ratio of platform to arm motion in the ``platform`` weighting (Remark 2).
 DEFAULT_PLATFORM_WEIGHT = 4.0
 
-#: Joint names of the left and right platform side motors in an actuator table.
-PLATFORM_ACTUATORS = ("left", "right")
+#: Roles of the left and right platform side motors in an actuator table.
+PLATFORM_ACTUATORS = DRIVE_ROLES
 
 #: Relative size of the platform cross term above which its neglect is logged.
 COUPLING_WARN_RATIO = 1e-9
@@ -107,25 +108,34 @@ def robot_actuators(robot: Robot, table: ActuatorTable) -> tuple[ActuatorSpec, .
     """Return the motors of ``robot`` in the order of v: left side, right side, arm joints.
 
     Args:
-        robot: The robot (its arm joint names are looked up as actuator ``joint``).
-        table: The actuator table.
+        robot: The robot (its arm joint names are looked up as the ``joint`` of the
+            table's motors of role ``"arm"``).
+        table: The actuator table; its side motors are found by role
+            (:data:`PLATFORM_ACTUATORS`), whatever their names.
 
     Returns:
-        n specs: the ``left`` and ``right`` platform motors, then one per arm joint.
+        n specs: the ``drive-left`` and ``drive-right`` platform motors, then one per
+        arm joint.
 
     Raises:
-        ActuatorError: The table has no motor for one of these joints (all are named).
+        ActuatorError: The table has no motor for one of these roles or joints (all
+            are named).
     """
-    wanted = (*PLATFORM_ACTUATORS, *robot.arm_joint_names)
-    driven = {spec.joint: spec for spec in table.actuators}
-    missing = [joint for joint in wanted if joint not in driven]
+    by_role = {spec.role: spec for spec in table.actuators if spec.role in PLATFORM_ACTUATORS}
+    arm = {spec.joint: spec for spec in table.actuators if spec.role == ROLE_ARM}
+    missing = [role for role in PLATFORM_ACTUATORS if role not in by_role]
+    missing += [joint for joint in robot.arm_joint_names if joint not in arm]
     if missing:
         raise ActuatorError(
             f"robot {robot.spec.name!r}: the actuator table drives no motor for "
-            f"{', '.join(missing)}; accepted: a table with an [actuators.<name>] entry whose "
-            f"joint is each of {', '.join(wanted)}"
+            f"{', '.join(missing)}; accepted: a table with one [actuators.<name>] entry of "
+            f"each role {', '.join(PLATFORM_ACTUATORS)} and one of role {ROLE_ARM!r} whose "
+            f"joint is each of {', '.join(robot.arm_joint_names)}"
         )
-    return tuple(driven[joint] for joint in wanted)
+    return (
+        *(by_role[role] for role in PLATFORM_ACTUATORS),
+        *(arm[joint] for joint in robot.arm_joint_names),
+    )
 
 
 def _energy(robot: Robot, table: ActuatorTable | None) -> np.ndarray:
@@ -140,11 +150,14 @@ def _energy(robot: Robot, table: ActuatorTable | None) -> np.ndarray:
     c = np.array([energy_coefficient(spec) for spec in specs])
     c_left, c_right, c_arm = c[0], c[1], c[2:]
     if np.any(c <= 0):
-        zero = [spec.joint for spec, ci in zip(specs, c, strict=True) if ci <= 0]
-        raise ActuatorError(
-            f"robot {robot.spec.name!r}: actuators of {', '.join(zero)} have "
-            "viscous_friction = 0, so their energy weight would be 0; the energy weighting "
-            "needs viscous_friction > 0 for every motor"
+        zero = [spec for spec, ci in zip(specs, c, strict=True) if ci <= 0]
+        raise reject(
+            f"viscous_friction of {', '.join(spec.name for spec in zero)}",
+            zero[0].viscous_friction,
+            "a number > 0 [N·m·s/rad] for every motor (the energy weighting would give "
+            "a motor without it the weight 0)",
+            error=ActuatorError,
+            where=f"robot {robot.spec.name!r}: ",
         )
     rg = robot.spec.wheel_radius * table.chain_ratio
     track = robot.spec.track
@@ -191,19 +204,8 @@ def weights(
             finite number > 0.
         ActuatorError: ``energy`` and the table has no motor for a joint of the robot.
     """
-    if name not in WEIGHTING_NAMES:
-        raise ParameterError(
-            f"weighting {name!r} is not accepted; choose one of {', '.join(WEIGHTING_NAMES)}"
-        )
-    if (
-        isinstance(platform_weight, bool)
-        or not isinstance(platform_weight, (int, float))
-        or not math.isfinite(platform_weight)
-        or platform_weight <= 0
-    ):
-        raise ParameterError(
-            f"platform_weight = {platform_weight!r} is not accepted; it must be a finite number > 0"
-        )
+    check_choice("weighting", name, WEIGHTING_NAMES)
+    check_number("platform_weight", platform_weight, 0.0, low_open=True)
     if name == "identity":
         return np.ones(robot.n)
     if name == "platform":

@@ -13,7 +13,17 @@ import pytest
 import yourdfpy
 
 import mmqp.actuators
-from mmqp.actuators import ActuatorSpec, ActuatorTable, load_actuator_table
+from mmqp.actuators import (
+    ACTUATOR_ROLES,
+    DRIVE_ROLES,
+    ROLE_ARM,
+    ROLE_DRIVE_LEFT,
+    ROLE_DRIVE_RIGHT,
+    ActuatorSpec,
+    ActuatorTable,
+    default_role,
+    load_actuator_table,
+)
 from mmqp.errors import ActuatorError, MmqpError
 
 if sys.version_info >= (3, 11):
@@ -212,7 +222,10 @@ def test_urdf_limits_equal_the_table(table):
 
 
 def test_public_names():
-    assert mmqp.actuators.__all__ == sorted(mmqp.actuators.__all__)
+    def isort_key(name):
+        return (0 if name.isupper() else 1 if name[0].isupper() else 2), name
+
+    assert mmqp.actuators.__all__ == sorted(mmqp.actuators.__all__, key=isort_key)
     for name in mmqp.actuators.__all__:
         assert hasattr(mmqp.actuators, name)
 
@@ -233,6 +246,7 @@ def test_spec_fields_are_the_table_keys():
         "speed_limit",
         "mass",
         "source",
+        "role",
     }
     assert {f.name for f in dataclasses.fields(ActuatorSpec)} == {"name", *keys}
     shipped = tomllib.loads(SHIPPED.read_text(encoding="utf-8"))
@@ -247,13 +261,80 @@ def test_by_name_and_by_joint_name_the_valid_options(table):
         table.by_joint("wheel_fl_joint")
 
 
+# --- roles ------------------------------------------------------------------------------
+
+
+def _without_roles(text: str) -> str:
+    return "\n".join(line for line in text.splitlines() if not line.startswith("role =")) + "\n"
+
+
+def test_shipped_roles(table):
+    roles = {spec.name: spec.role for spec in table.actuators}
+    assert roles == {
+        "left": ROLE_DRIVE_LEFT,
+        "right": ROLE_DRIVE_RIGHT,
+        **{f"joint{i}": ROLE_ARM for i in range(1, 7)},
+    }
+    assert table.by_role(ROLE_DRIVE_LEFT) is table.by_name("left")
+    assert table.by_role(ROLE_DRIVE_RIGHT) is table.by_name("right")
+    assert ("drive-left", "drive-right", "arm") == ACTUATOR_ROLES == (*DRIVE_ROLES, ROLE_ARM)
+
+
+@pytest.mark.parametrize("name", ["actuators.toml", "tiago_actuators.toml"])
+def test_tables_without_roles_load_unchanged(tmp_path, name):
+    """A table written before roles (no ``role`` key) gets them from ``joint``."""
+    shipped = URDF_DIR / name
+    path = tmp_path / name
+    path.write_text(_without_roles(shipped.read_text(encoding="utf-8")), encoding="utf-8")
+    assert "role =" not in path.read_text(encoding="utf-8")
+    assert load_actuator_table(path) == load_actuator_table(shipped)
+
+
+def test_default_role_follows_the_joint():
+    assert default_role("left") == ROLE_DRIVE_LEFT
+    assert default_role("right") == ROLE_DRIVE_RIGHT
+    assert default_role("joint1") == ROLE_ARM
+    assert default_role("left_track") == ROLE_ARM  # a new label needs its role written
+
+
+def test_roles_are_validated_on_construction(table):
+    spec = table.by_name("left")
+    assert dataclasses.replace(spec, role=None).role == ROLE_DRIVE_LEFT
+    relabelled = dataclasses.replace(spec, joint="left_track")
+    assert relabelled.role == ROLE_DRIVE_LEFT  # an explicit role stays
+    with pytest.raises(
+        ActuatorError,
+        match=r"actuator 'left': role = 'side' is not accepted; "
+        r"accepted: one of drive-left, drive-right, arm",
+    ):
+        dataclasses.replace(spec, role="side")
+    twin = dataclasses.replace(table.by_name("right"), role=ROLE_DRIVE_LEFT)
+    actuators = tuple(twin if a.name == "right" else a for a in table.actuators)
+    with pytest.raises(ActuatorError, match=r"actuators left, right all have role 'drive-left'"):
+        dataclasses.replace(table, actuators=actuators)
+
+
+def test_by_role_names_the_roles(table):
+    arm_only = dataclasses.replace(
+        table, actuators=tuple(a for a in table.actuators if a.role == ROLE_ARM)
+    )
+    with pytest.raises(ActuatorError, match=r"no actuator has role 'drive-left'; .*joint1: arm"):
+        arm_only.by_role(ROLE_DRIVE_LEFT)
+    with pytest.raises(ActuatorError, match=r"role = 'arm' is not accepted; .*drive-left"):
+        table.by_role(ROLE_ARM)
+
+
 def test_spec_and_table_validate_on_construction(table):
     spec = table.by_name("joint1")
-    with pytest.raises(ActuatorError, match=r"actuator 'joint1': key 'k_t' = -1\.0 .*> 0"):
+    with pytest.raises(
+        ActuatorError, match=r"actuator 'joint1': k_t = -1\.0 is not accepted; accepted: .*> 0"
+    ):
         dataclasses.replace(spec, k_t=-1.0)
-    with pytest.raises(ActuatorError, match=r"'rotor_inertia' = 'big' has type str"):
+    with pytest.raises(ActuatorError, match=r"rotor_inertia = 'big' is not accepted; .* >= 0"):
         dataclasses.replace(spec, rotor_inertia="big")
-    with pytest.raises(ActuatorError, match=r"'drive_efficiency' = 1\.2 .*\(0, 1\]"):
+    with pytest.raises(
+        ActuatorError, match=r"drive_efficiency = 1\.2 is not accepted; accepted: .*\(0, 1\]"
+    ):
         dataclasses.replace(table, drive_efficiency=1.2)
     with pytest.raises(ActuatorError, match=r"two actuators have name 'joint1'"):
         dataclasses.replace(table, actuators=(spec, spec))
@@ -317,103 +398,103 @@ BAD_TABLES = {
     ),
     "table of the wrong type": (
         lambda t: _drop_section(t, "drive").replace("bus_voltage", "drive = 0.9\nbus_voltage"),
-        ["key 'drive' = 0.9 has type float", "accepted: a table [drive]"],
+        ["drive = 0.9 is not accepted", "accepted: a table [drive]"],
     ),
     "wrong type string": (
         lambda t: _edit(t, "actuators.joint3", "k_t", 'k_t = "fast"'),
-        ["[actuators.joint3]", "key 'k_t' = 'fast' has type str", "a finite number > 0 [N·m/A]"],
+        ["[actuators.joint3] k_t = 'fast' is not accepted", "accepted: a number > 0 [N·m/A]"],
     ),
     "wrong type bool": (
         lambda t: _edit(t, "actuators.joint5", "k_e", "k_e = true"),
-        ["[actuators.joint5]", "key 'k_e' = True has type bool", "a finite number > 0"],
+        ["[actuators.joint5] k_e = True is not accepted", "accepted: a number > 0"],
     ),
     "wrong type model": (
         lambda t: _edit(t, "actuators.left", "model", "model = 42"),
-        ["[actuators.left]", "key 'model' = 42 has type int", "accepted: a string"],
+        ["[actuators.left] model = 42 is not accepted", "accepted: a non-empty string"],
     ),
     "empty model": (
         lambda t: _edit(t, "actuators.left", "model", 'model = ""'),
-        ["[actuators.left]", "key 'model' = '' is empty", "a non-empty string"],
+        ["[actuators.left] model = '' is not accepted", "accepted: a non-empty string"],
     ),
     "zero k_t": (
         lambda t: _edit(t, "actuators.joint1", "k_t", "k_t = 0.0"),
-        ["[actuators.joint1]", "key 'k_t' = 0.0 is out of range", "a finite number > 0"],
+        ["[actuators.joint1] k_t = 0.0 is not accepted", "accepted: a number > 0"],
     ),
     "negative k_t": (
         lambda t: _edit(t, "actuators.joint1", "k_t", "k_t = -5.8"),
-        ["[actuators.joint1]", "key 'k_t' = -5.8 is out of range", "> 0 [N·m/A]"],
+        ["[actuators.joint1] k_t = -5.8 is not accepted", "> 0 [N·m/A]"],
     ),
     "infinite k_t": (
         lambda t: _edit(t, "actuators.joint1", "k_t", "k_t = inf"),
-        ["[actuators.joint1]", "key 'k_t' = inf is out of range", "a finite number"],
+        ["[actuators.joint1] k_t = inf is not accepted", "a number > 0"],
     ),
     "nan k_e": (
         lambda t: _edit(t, "actuators.joint2", "k_e", "k_e = nan"),
-        ["[actuators.joint2]", "key 'k_e' = nan is out of range", "> 0 [V·s/rad]"],
+        ["[actuators.joint2] k_e = nan is not accepted", "> 0 [V·s/rad]"],
     ),
     "zero resistance": (
         lambda t: _edit(t, "actuators.joint6", "resistance", "resistance = 0.0"),
-        ["[actuators.joint6]", "key 'resistance' = 0.0 is out of range", "> 0 [Ω]"],
+        ["[actuators.joint6] resistance = 0.0 is not accepted", "> 0 [Ω]"],
     ),
     "negative gear ratio": (
         lambda t: _edit(t, "actuators.right", "gear_ratio", "gear_ratio = -501.923"),
-        ["[actuators.right]", "key 'gear_ratio' = -501.923 is out of range", "> 0"],
+        ["[actuators.right] gear_ratio = -501.923 is not accepted", "> 0"],
     ),
     "zero torque limit": (
         lambda t: _edit(t, "actuators.joint4", "torque_limit", "torque_limit = 0.0"),
-        ["[actuators.joint4]", "key 'torque_limit' = 0.0 is out of range", "> 0 [N·m]"],
+        ["[actuators.joint4] torque_limit = 0.0 is not accepted", "> 0 [N·m]"],
     ),
     "negative speed limit": (
         lambda t: _edit(t, "actuators.joint4", "speed_limit", "speed_limit = -4.2"),
-        ["[actuators.joint4]", "key 'speed_limit' = -4.2 is out of range", "> 0 [rad/s]"],
+        ["[actuators.joint4] speed_limit = -4.2 is not accepted", "> 0 [rad/s]"],
     ),
     "zero bus voltage": (
         lambda t: _edit(t, None, "bus_voltage", "bus_voltage = 0.0"),
-        ["key 'bus_voltage' = 0.0 is out of range", "a finite number > 0 [V]"],
+        ["bus_voltage = 0.0 is not accepted", "accepted: a number > 0 [V]"],
     ),
     "bus voltage as text": (
         lambda t: _edit(t, None, "bus_voltage", 'bus_voltage = "29 V"'),
-        ["key 'bus_voltage' = '29 V' has type str", "a finite number > 0 [V]"],
+        ["bus_voltage = '29 V' is not accepted", "accepted: a number > 0 [V]"],
     ),
     "negative viscous friction": (
         lambda t: _edit(t, "actuators.joint2", "viscous_friction", "viscous_friction = -0.1"),
-        ["[actuators.joint2]", "key 'viscous_friction' = -0.1", ">= 0 [N·m·s/rad]"],
+        ["[actuators.joint2] viscous_friction = -0.1 is not accepted", ">= 0 [N·m·s/rad]"],
     ),
     "negative coulomb friction": (
         lambda t: _edit(t, "actuators.joint2", "coulomb_friction", "coulomb_friction = -1.0"),
-        ["[actuators.joint2]", "key 'coulomb_friction' = -1.0", ">= 0 [N·m]"],
+        ["[actuators.joint2] coulomb_friction = -1.0 is not accepted", ">= 0 [N·m]"],
     ),
     "negative rotor inertia": (
         lambda t: _edit(t, "actuators.joint5", "rotor_inertia", "rotor_inertia = -0.5"),
-        ["[actuators.joint5]", "key 'rotor_inertia' = -0.5", ">= 0 [kg·m²]"],
+        ["[actuators.joint5] rotor_inertia = -0.5 is not accepted", ">= 0 [kg·m²]"],
     ),
     "negative standby current": (
         lambda t: _edit(t, "actuators.left", "standby_current", "standby_current = -0.08"),
-        ["[actuators.left]", "key 'standby_current' = -0.08", ">= 0 [A]"],
+        ["[actuators.left] standby_current = -0.08 is not accepted", ">= 0 [A]"],
     ),
     "negative mass": (
         lambda t: _edit(t, "actuators.left", "mass", "mass = -0.855"),
-        ["[actuators.left]", "key 'mass' = -0.855", ">= 0 [kg]"],
+        ["[actuators.left] mass = -0.855 is not accepted", ">= 0 [kg]"],
     ),
     "zero efficiency": (
         lambda t: _edit(t, "drive", "efficiency", "efficiency = 0.0"),
-        ["[drive]", "key 'efficiency' = 0.0 is out of range", "a number in (0, 1]"],
+        ["[drive] efficiency = 0.0 is not accepted", "accepted: a number in (0, 1]"],
     ),
     "efficiency above one": (
         lambda t: _edit(t, "drive", "efficiency", "efficiency = 1.5"),
-        ["[drive]", "key 'efficiency' = 1.5 is out of range", "a number in (0, 1]"],
+        ["[drive] efficiency = 1.5 is not accepted", "accepted: a number in (0, 1]"],
     ),
     "negative electronics power": (
         lambda t: _edit(t, "drive", "electronics_power", "electronics_power = -5.0"),
-        ["[drive]", "key 'electronics_power' = -5.0", ">= 0 [W]"],
+        ["[drive] electronics_power = -5.0 is not accepted", ">= 0 [W]"],
     ),
     "zero chain ratio": (
         lambda t: _edit(t, "platform", "chain_ratio", "chain_ratio = 0"),
-        ["[platform]", "key 'chain_ratio' = 0 is out of range", "> 0"],
+        ["[platform] chain_ratio = 0 is not accepted", "> 0"],
     ),
     "negative lateral friction": (
         lambda t: _edit(t, "platform", "lateral_friction", "lateral_friction = -0.6"),
-        ["[platform]", "key 'lateral_friction' = -0.6", ">= 0"],
+        ["[platform] lateral_friction = -0.6 is not accepted", ">= 0"],
     ),
     "platform without source": (
         lambda t: _edit(t, "platform", "source", None),
@@ -421,11 +502,32 @@ BAD_TABLES = {
     ),
     "two actuators on one joint": (
         lambda t: _edit(t, "actuators.joint4", "joint", 'joint = "joint3"'),
-        ["[actuators.joint4]", "key 'joint' = 'joint3' is already driven by [actuators.joint3]"],
+        [
+            "[actuators.joint4] joint = 'joint3' is not accepted",
+            "accepted: a joint no other actuator drives ([actuators.joint3] does)",
+        ],
     ),
     "no actuators": (
         lambda t: t.split("# --- platform motors")[0] + "[actuators]\n",
         ["[actuators] is empty", "one [actuators.<name>] table per motor"],
+    ),
+    "unknown role": (
+        lambda t: _edit(t, "actuators.joint2", "role", 'role = "wheel"'),
+        [
+            "[actuators.joint2] role = 'wheel' is not accepted",
+            "accepted: one of drive-left, drive-right, arm",
+        ],
+    ),
+    "role of the wrong type": (
+        lambda t: _edit(t, "actuators.left", "role", "role = 1"),
+        ["[actuators.left] role = 1 is not accepted", "accepted: one of drive-left"],
+    ),
+    "two left drive motors": (
+        lambda t: _edit(t, "actuators.joint1", "role", 'role = "drive-left"'),
+        [
+            "[actuators.joint1] role = 'drive-left' is not accepted",
+            "each drive role once ([actuators.left] has it)",
+        ],
     ),
     "malformed TOML": (
         lambda t: t + "\n[broken\n",

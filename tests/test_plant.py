@@ -5,9 +5,11 @@ from __future__ import annotations
 import copy
 import dataclasses
 import importlib
+import importlib.resources
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -135,6 +137,53 @@ def test_motor_map_and_track_factor(paper, table):
     assert r * (wheel_r - wheel_l) / (chi * B) == pytest.approx(w)
     for k, joint in enumerate(paper.arm_joint_names):
         assert omega[names.index(table.by_joint(joint).name)] == pytest.approx(v[2 + k])
+
+
+SHIPPED = Path(str(importlib.resources.files("mmqp.urdf"))) / "actuators.toml"
+#: The shipped side motors renamed: table key and joint label differ, the role says it.
+RENAMED_SIDES = {"left": ("port", "left_track"), "right": ("starboard", "right_track")}
+
+
+def renamed_table(tmp_path):
+    """The shipped table with its side motors called port/starboard on left/right_track."""
+    text = SHIPPED.read_text(encoding="utf-8")
+    for old, (name, joint) in RENAMED_SIDES.items():
+        text = text.replace(f"[actuators.{old}]", f"[actuators.{name}]")
+        text = text.replace(f'joint = "{old}"', f'joint = "{joint}"')
+    path = tmp_path / "renamed_actuators.toml"
+    path.write_text(text, encoding="utf-8")
+    return load_actuator_table(path)
+
+
+def test_side_motors_are_found_by_role_not_by_name(paper, table, tmp_path):
+    """A table whose side motors have other names runs the plant identically."""
+    other = renamed_table(tmp_path)
+    assert other.names[:2] == ("port", "starboard")
+    assert [spec.joint for spec in other.actuators[:2]] == ["left_track", "right_track"]
+    chi = default_track_factor(table.wheelbase, paper.spec.track)
+    assert np.array_equal(motor_map(paper, other, chi), motor_map(paper, table, chi))
+    q0 = paper.configuration(0.0, 0.0, 0.0, ARM_OUT)
+    v_ref = np.array([0.2, 0.3, 0.2, -0.1, 0.1, 0.2, 0.1, 0.3])
+    steps = []
+    for actuators in (table, other):
+        plant = Plant(paper, actuators)
+        plant.reset(q0)
+        steps.append([plant.step(v_ref, T0) for _ in range(3)])
+    for a, b in zip(*steps, strict=True):
+        for field in a._fields:
+            assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    models = [InputModel(paper, t, integral_holds_loads=False)(q0, v_ref) for t in (table, other)]
+    for x, y in zip(*models, strict=True):
+        assert np.array_equal(x, y)
+
+
+def test_table_without_a_drive_role_does_not_fit(paper, table):
+    arm_as_side = dataclasses.replace(table.by_name("left"), joint="joint7", role="arm")
+    actuators = tuple(arm_as_side if a.name == "left" else a for a in table.actuators)
+    with pytest.raises(
+        ParameterError, match=r"without a motor: \['drive-left'\]; arm motors on unknown .*joint7"
+    ):
+        motor_map(paper, dataclasses.replace(table, actuators=actuators), 1.0)
 
 
 def test_rotor_inertia_is_counted_once(paper, table):

@@ -12,6 +12,7 @@ from mmqp.actuators import load_actuator_table
 from mmqp.errors import ActuatorError, ParameterError
 from mmqp.weights import (
     DEFAULT_PLATFORM_WEIGHT,
+    PLATFORM_ACTUATORS,
     WEIGHTING_NAMES,
     energy_coefficient,
     robot_actuators,
@@ -110,7 +111,10 @@ def test_energy_needs_viscous_friction(paper):
         dataclasses.replace(s, viscous_friction=0.0) if s.name == "joint3" else s
         for s in table.actuators
     )
-    with pytest.raises(ActuatorError, match=r"joint3.*viscous_friction = 0"):
+    with pytest.raises(
+        ActuatorError,
+        match=r"robot 'paper': viscous_friction of joint3 = 0.0 is not accepted; accepted: .* > 0",
+    ):
         weights("energy", paper, dataclasses.replace(table, actuators=specs))
 
 
@@ -119,14 +123,38 @@ def test_robot_actuators_order(paper):
     assert [s.joint for s in specs] == ["left", "right", *paper.arm_joint_names]
 
 
+def test_side_motors_are_found_by_role_not_by_name(paper):
+    """Side motors called port/starboard on joints left_track/right_track weigh the same."""
+    table = load_actuator_table()
+    renamed = {"left": ("port", "left_track"), "right": ("starboard", "right_track")}
+    specs = tuple(
+        dataclasses.replace(s, name=renamed[s.name][0], joint=renamed[s.name][1])
+        if s.name in renamed
+        else s
+        for s in table.actuators
+    )
+    other = dataclasses.replace(table, actuators=specs)
+    assert [s.name for s in robot_actuators(paper, other)][:2] == ["port", "starboard"]
+    assert np.array_equal(weights("energy", paper, other), weights("energy", paper, table))
+    assert PLATFORM_ACTUATORS == ("drive-left", "drive-right")
+    without_left = dataclasses.replace(other, actuators=specs[1:])
+    with pytest.raises(ActuatorError, match=r"drives no motor for drive-left; .* each role"):
+        robot_actuators(paper, without_left)
+
+
 def test_unknown_weighting():
-    with pytest.raises(ParameterError, match=r"'power'.*identity, platform, energy"):
+    with pytest.raises(
+        ParameterError,
+        match=r"weighting = 'power' is not accepted; accepted: one of identity, platform, energy",
+    ):
         weights("power", None)
 
 
 @pytest.mark.parametrize("value", [0.0, -1.0, math.nan, math.inf, True, "4"])
 def test_bad_platform_weight(paper, value):
-    with pytest.raises(ParameterError, match=r"platform_weight = .*finite number > 0"):
+    with pytest.raises(
+        ParameterError, match=r"platform_weight = .* is not accepted; accepted: a number > 0"
+    ):
         weights("platform", paper, platform_weight=value)
 
 

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..actuators import ActuatorTable
+from ..actuators import DRIVE_ROLES, ROLE_ARM, ROLE_DRIVE_LEFT, ROLE_DRIVE_RIGHT, ActuatorTable
 from ..checks import check_number, reject
 from ..errors import ParameterError
 from .options import PlantOptions
@@ -49,8 +49,6 @@ __all__ = [
 
 #: Index of ω in v = [u, ω, q̇_arm].
 YAW = 1
-
-_SIDES = ("left", "right")
 
 #: Actuator constants the plant needs, as key -> (lower bound, bound excluded, unit).
 _TABLE_RULES: dict[str, tuple[float, bool, str]] = {
@@ -149,13 +147,14 @@ def motor_map(robot: Robot, table: ActuatorTable, track_factor: float) -> np.nda
     """Return A (n_actuators, n): v = [u, ω, q̇_arm] → the motors' output speeds [rad/s].
 
     Row j belongs to the table's j-th actuator. An arm motor's row picks its joint's
-    speed; a side motor's row gives the wheel speed of its side over the chain ratio,
+    speed; a side motor's row (role ``"drive-left"`` or ``"drive-right"``, whatever its
+    name and joint label) gives the wheel speed of its side over the chain ratio,
     ((u ∓ ω·χ·track/2)/r) / chain_ratio (− left, + right).
 
     Args:
         robot: The robot (its arm joints, wheel radius r and track).
-        table: The actuator table; it must drive "left", "right" and every arm joint,
-            and nothing else.
+        table: The actuator table; it must have one motor of each drive role and one
+            arm motor on every arm joint, and nothing else.
         track_factor: χ ≥ 1.
 
     Raises:
@@ -163,27 +162,37 @@ def motor_map(robot: Robot, table: ActuatorTable, track_factor: float) -> np.nda
             is missing or extra).
     """
     arm = robot.spec.arm_joints
-    driven = [spec.joint for spec in table.actuators]
-    missing = [j for j in (*_SIDES, *arm) if j not in driven]
-    extra = [j for j in driven if j not in (*_SIDES, *arm)]
-    if missing or extra:
-        raise ParameterError(
-            f"the actuator table does not match robot {robot.spec.name!r}: "
-            f"joints without a motor: {missing or 'none'}; motors on unknown joints: "
-            f"{extra or 'none'}; accepted: one motor for 'left', 'right' and each arm "
-            f"joint ({', '.join(arm)})"
-        )
+    specs = table.actuators
+    _check_fit(robot, table)
     r, half = robot.spec.wheel_radius, track_factor * robot.spec.track / 2.0
     chain = table.chain_ratio
-    A = np.zeros((len(driven), robot.n))
-    for row, joint in enumerate(driven):
-        if joint in _SIDES:
-            sign = -1.0 if joint == "left" else 1.0
+    A = np.zeros((len(specs), robot.n))
+    for row, spec in enumerate(specs):
+        if spec.role in DRIVE_ROLES:
+            sign = -1.0 if spec.role == ROLE_DRIVE_LEFT else 1.0
             A[row, 0] = 1.0 / (r * chain)
             A[row, YAW] = sign * half / (r * chain)
         else:
-            A[row, 2 + arm.index(joint)] = 1.0
+            A[row, 2 + arm.index(spec.joint)] = 1.0
     return A
+
+
+def _check_fit(robot: Robot, table: ActuatorTable) -> None:
+    """Raise ParameterError unless the table has each drive role and each arm joint once."""
+    arm = robot.spec.arm_joints
+    roles = [spec.role for spec in table.actuators]
+    driven = [spec.joint for spec in table.actuators if spec.role == ROLE_ARM]
+    missing = [role for role in DRIVE_ROLES if role not in roles]
+    missing += [joint for joint in arm if joint not in driven]
+    extra = [joint for joint in driven if joint not in arm]
+    if missing or extra:
+        raise ParameterError(
+            f"the actuator table does not match robot {robot.spec.name!r}: "
+            f"roles or arm joints without a motor: {missing or 'none'}; arm motors on "
+            f"unknown joints: {extra or 'none'}; accepted: one motor of each role "
+            f"{', '.join(DRIVE_ROLES)} and one of role {ROLE_ARM!r} for each arm joint "
+            f"({', '.join(arm)})"
+        )
 
 
 def _check_table(table: ActuatorTable) -> None:
@@ -242,8 +251,8 @@ def build_drive(robot: Robot, table: ActuatorTable, options: PlantOptions) -> Dr
     A = motor_map(robot, table, chi)
     specs = table.actuators
     n = len(specs)
-    left = next(j for j, s in enumerate(specs) if s.joint == "left")
-    right = next(j for j, s in enumerate(specs) if s.joint == "right")
+    left = next(j for j, s in enumerate(specs) if s.role == ROLE_DRIVE_LEFT)
+    right = next(j for j, s in enumerate(specs) if s.role == ROLE_DRIVE_RIGHT)
 
     def column(attr: str) -> np.ndarray:
         return np.array([getattr(s, attr) for s in specs], dtype=float)
