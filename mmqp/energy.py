@@ -24,28 +24,9 @@ Departures from the printed forms, on purpose:
   ``|u| > V_bus`` are flagged (``saturated``) and metered as they are. Clipping belongs
   to the plant, which must then deliver less torque or speed.
 
-Power breakdown. Since ``u i = R i² + (k_e/k_t) τ_m ω`` and
-``τ_m ω = τ ω + J_a α ω + b ω² + τ_c tanh(ω/ω_ε) ω``, the servo power splits into
-the terms of :data:`ACTUATOR_TERMS`::
-
-    copper            R i²                          winding loss
-    mechanical        τ ω                           what reaches the joint (< 0 when braking)
-    viscous_friction  b ω²
-    coulomb_friction  τ_c tanh(ω/ω_ε) ω
-    rotor_kinetic     J_a α ω                       rate of change of the rotor's kinetic energy
-    gearbox           (k_e/k_t − 1) τ_m ω           the gearbox term (k_e ≠ k_t in the table)
-    standby           V_bus I_standby
-    drive_loss        d(p) − p                      (1/η_d − 1) p motoring, (λ η_d − 1) p braking
-
-and ``P = Σ_j Σ_terms + P_electronics`` (:data:`ENERGY_TERMS` adds ``electronics``).
-The gearbox term stands for the gearbox's efficiency folded into k_t/k_e (0.83–0.87
-in the shipped table). It has the sign of τ_m ω, so when a motor is back-driven
-(braking) it is negative: a real gearbox loses power in both directions, so this
-term credits braking slightly and makes the regenerating bound a little optimistic.
-With the default λ = 0 braking power is not returned to the bus anyway.
-The drive loss is never negative (λ η_d ≤ 1). The sum of the terms equals P up to
-floating-point rounding at every sample; the meter integrates every term with the same
-rule, so the integrated breakdown adds up to the integrated energy.
+Power breakdown: the servo power splits into the terms of :data:`ACTUATOR_TERMS`
+(copper, mechanical, friction, rotor, gearbox, standby and drive losses), which
+:mod:`mmqp.energy_terms` defines and computes; they add up to P at every sample.
 
 Regeneration bound: every evaluation also carries ``p_s`` with λ = 1 (ideal
 regeneration through the drive), and the meter integrates it; since λ η_d p ≥ η_d p
@@ -59,8 +40,10 @@ step (evaluate at the step's start, or better its midpoint), it needs no sample 
 the previous call, and it keeps the bookkeeping exact: the rule is linear, so the
 integrated terms add up to the integrated power just as the samples do.
 
-Paper's tables: Table 1's column "Energy consumed [J]" is charge in A·s (ERRATA);
-:func:`charge_to_energy` turns it into joules (E = Q × V_bus).
+Summaries (:class:`EnergySummary`, :class:`EnergyLog`) and the paper's units
+(:func:`charge_to_energy`: Table 1's "Energy consumed [J]" column is a charge in A·s,
+ERRATA) are in :mod:`mmqp.energy_summary`. Every name of those two modules that
+callers use is re-exported here.
 """
 
 from __future__ import annotations
@@ -73,6 +56,21 @@ from typing import Any
 import numpy as np
 
 from .actuators import ActuatorTable
+from .checks import check_flag, check_number, reject
+from .energy_summary import (
+    PAPER_BUS_VOLTAGE,
+    EnergyLog,
+    EnergySummary,
+    charge_to_energy,
+    energy_to_charge,
+)
+from .energy_terms import (
+    ACTUATOR_TERMS,
+    ENERGY_TERMS,
+    SAMPLE_AXIS,
+    EnergyEvaluation,
+    power_terms,
+)
 from .errors import ParameterError
 
 __all__ = [
@@ -94,145 +92,8 @@ __all__ = [
 #: below the servos' ~4 rad/s speed range.
 DEFAULT_SMOOTHING_SPEED = 0.01
 
-#: The bus voltage the paper multiplies its charges by to get joules [V] (ERRATA).
-PAPER_BUS_VOLTAGE = 29.0
-
-#: Per-actuator power terms, in the order of :attr:`EnergyEvaluation.terms`.
-ACTUATOR_TERMS = (
-    "copper",
-    "mechanical",
-    "viscous_friction",
-    "coulomb_friction",
-    "rotor_kinetic",
-    "gearbox",
-    "standby",
-    "drive_loss",
-)
-
-#: Every energy term of a run: the per-actuator terms, then the bus-level electronics.
-ENERGY_TERMS = (*ACTUATOR_TERMS, "electronics")
-
+#: Number of per-actuator power terms (rows of a meter's breakdown).
 _N_TERMS = len(ACTUATOR_TERMS)
-(
-    _COPPER,
-    _MECHANICAL,
-    _VISCOUS,
-    _COULOMB,
-    _ROTOR,
-    _GEARBOX,
-    _STANDBY,
-    _DRIVE,
-) = range(_N_TERMS)
-
-#: Sample arrays are (k, n): k samples of n actuators.
-_SAMPLE_AXIS = 0
-
-
-def _check_real(name: str, value: Any, accepted: str) -> float:
-    """Return ``value`` as a finite float, or raise :class:`ParameterError` naming it."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(
-            f"{name} = {value!r} has type {type(value).__name__}; accepted: {accepted}"
-        )
-    number = float(value)
-    if not math.isfinite(number):
-        raise ParameterError(f"{name} = {value!r} is not finite; accepted: {accepted}")
-    return number
-
-
-def charge_to_energy(charge: float, bus_voltage: float = PAPER_BUS_VOLTAGE) -> float:
-    """Return the energy [J] of a charge drawn at a constant bus voltage: E = Q × V_bus.
-
-    ERRATA: Table 1's "Energy consumed [J]" column of the paper is a charge in A·s;
-    ``charge_to_energy(493.273)`` ≈ 14.3 kJ puts it beside Table 2 and this meter.
-
-    Args:
-        charge: Charge Q [A·s], finite.
-        bus_voltage: Bus voltage V_bus [V], finite and > 0 (default: the paper's 29 V).
-
-    Returns:
-        The energy E [J].
-
-    Raises:
-        ParameterError: If ``charge`` is not finite, or ``bus_voltage`` is not > 0.
-    """
-    q = _check_real("charge", charge, "a finite number [A·s]")
-    v = _check_real("bus_voltage", bus_voltage, "a finite number > 0 [V]")
-    if v <= 0.0:
-        raise ParameterError(f"bus_voltage = {bus_voltage!r}; accepted: a finite number > 0 [V]")
-    return q * v
-
-
-def energy_to_charge(energy: float, bus_voltage: float = PAPER_BUS_VOLTAGE) -> float:
-    """Return the charge [A·s] drawn at a constant bus voltage for an energy: Q = E / V_bus.
-
-    Args:
-        energy: Energy E [J], finite.
-        bus_voltage: Bus voltage V_bus [V], finite and > 0 (default: the paper's 29 V).
-
-    Returns:
-        The charge Q [A·s], comparable with the paper's Table 1 column.
-
-    Raises:
-        ParameterError: If ``energy`` is not finite, or ``bus_voltage`` is not > 0.
-    """
-    e = _check_real("energy", energy, "a finite number [J]")
-    v = _check_real("bus_voltage", bus_voltage, "a finite number > 0 [V]")
-    if v <= 0.0:
-        raise ParameterError(f"bus_voltage = {bus_voltage!r}; accepted: a finite number > 0 [V]")
-    return e / v
-
-
-@dataclass(frozen=True)
-class EnergyEvaluation:
-    """The electrical model evaluated at k samples of n actuators (table order).
-
-    The arrays are fresh for every evaluation; the caller may keep them.
-
-    Attributes:
-        names: (n,) actuator names, the column order of every (k, n) array.
-        current: (k, n) motor current i [A].
-        voltage: (k, n) motor voltage u [V] (not clipped to the bus).
-        motor_power: (k, n) electrical power at the motor p = u i [W].
-        servo_power: (k, n) power the servo draws from the bus p_s [W], with the
-            model's regeneration factor λ.
-        servo_power_regen: (k, n) the same with λ = 1 (ideal regeneration) [W].
-        bus_power: (k,) P = Σ_j p_s + P_electronics [W].
-        bus_power_regen: (k,) the same with λ = 1 [W].
-        terms: (len(ACTUATOR_TERMS), k, n) power terms [W], in the order of
-            :data:`ACTUATOR_TERMS`; ``terms.sum(axis=0)`` equals ``servo_power`` up to
-            rounding.
-        saturated: (k, n) True where |u| > V_bus (the servo could not apply it).
-    """
-
-    names: tuple[str, ...]
-    current: np.ndarray
-    voltage: np.ndarray
-    motor_power: np.ndarray
-    servo_power: np.ndarray
-    servo_power_regen: np.ndarray
-    bus_power: np.ndarray
-    bus_power_regen: np.ndarray
-    terms: np.ndarray
-    saturated: np.ndarray
-
-    def term(self, name: str) -> np.ndarray:
-        """Return the (k, n) power of one term [W].
-
-        Args:
-            name: One of :data:`ACTUATOR_TERMS`.
-
-        Returns:
-            A view into :attr:`terms`.
-
-        Raises:
-            ParameterError: If ``name`` is not a term (the message lists them).
-        """
-        if name not in ACTUATOR_TERMS:
-            raise ParameterError(
-                f"term = {name!r} is not a power term; accepted: {', '.join(ACTUATOR_TERMS)}"
-            )
-        return self.terms[ACTUATOR_TERMS.index(name)]
 
 
 @dataclass(frozen=True)
@@ -264,24 +125,13 @@ class EnergyModel:
 
     def __post_init__(self) -> None:
         if not isinstance(self.table, ActuatorTable):
-            raise ParameterError(
-                f"table = {self.table!r} has type {type(self.table).__name__}; accepted: an "
-                "ActuatorTable (mmqp.actuators.load_actuator_table())"
-            )
-        lam_rule = "a number in [0, 1] (0: no regeneration, 1: ideal regeneration)"
-        lam = _check_real("regeneration", self.regeneration, lam_rule)
-        if not 0.0 <= lam <= 1.0:
-            raise ParameterError(f"regeneration = {self.regeneration!r}; accepted: {lam_rule}")
-        eps_rule = "a finite number > 0 [rad/s]"
-        eps = _check_real("smoothing_speed", self.smoothing_speed, eps_rule)
-        if eps <= 0.0:
-            raise ParameterError(
-                f"smoothing_speed = {self.smoothing_speed!r}; accepted: {eps_rule}"
-            )
-        if not isinstance(self.include_rotor_inertia, bool):
-            raise ParameterError(
-                f"include_rotor_inertia = {self.include_rotor_inertia!r}; accepted: True or False"
-            )
+            accepted = "an ActuatorTable (mmqp.actuators.load_actuator_table())"
+            raise reject("table", self.table, accepted)
+        lam = check_number("regeneration", self.regeneration, 0.0, 1.0)
+        eps = check_number(
+            "smoothing_speed", self.smoothing_speed, 0.0, low_open=True, unit="rad/s"
+        )
+        check_flag("include_rotor_inertia", self.include_rotor_inertia)
         object.__setattr__(self, "regeneration", lam)
         object.__setattr__(self, "smoothing_speed", eps)
 
@@ -345,15 +195,13 @@ class EnergyModel:
         try:
             array = np.asarray(value, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ParameterError(
-                f"{name} cannot be read as a float array ({exc}); accepted: a (k, {n}) "
-                "array of finite numbers"
-            ) from exc
+            raise reject(name, value, f"a (k, {n}) array of finite numbers") from exc
         if array.ndim != 2 or array.shape[1] != n:
-            raise ParameterError(
-                f"{name} has shape {array.shape}; accepted: (k, {n}), k samples of the "
-                f"{n} actuators {', '.join(self.names)} (reshape one sample to (1, {n}))"
+            accepted = (
+                f"(k, {n}), k samples of the {n} actuators {', '.join(self.names)} "
+                f"(reshape one sample to (1, {n}))"
             )
+            raise reject(f"{name}.shape", array.shape, accepted)
         return array
 
     def _raise_non_finite(self, **arrays: np.ndarray) -> None:
@@ -361,9 +209,10 @@ class EnergyModel:
         for name, array in arrays.items():
             if not np.isfinite(array).all():
                 bad = np.argwhere(~np.isfinite(array))[0]
-                raise ParameterError(
-                    f"{name}[{bad[0]}, {bad[1]}] = {float(array[tuple(bad)])!r} (actuator "
-                    f"{self.names[bad[1]]!r}) is not finite; accepted: finite numbers"
+                raise reject(
+                    f"{name}[{bad[0]}, {bad[1]}]",
+                    float(array[tuple(bad)]),
+                    f"a finite number (sample {bad[0]} of actuator {self.names[bad[1]]!r})",
                 )
         raise ParameterError(
             "the bus power overflowed (inputs finite but too large for float64); accepted: "
@@ -389,186 +238,18 @@ class EnergyModel:
         omega = self._as_samples("omega", omega)
         alpha = self._as_samples("alpha", alpha)
         if not tau.shape == omega.shape == alpha.shape:
-            raise ParameterError(
-                f"tau, omega and alpha have shapes {tau.shape}, {omega.shape} and "
-                f"{alpha.shape}; accepted: one shape (k, {self._k['n']})"
-            )
+            shapes = (tau.shape, omega.shape, alpha.shape)
+            accepted = f"one shape (k, {self._k['n']}) for all three"
+            raise reject("(tau, omega, alpha) shapes", shapes, accepted)
         # Non-finite or overflowing inputs are reported below as a ParameterError, so
         # numpy's warnings about them would only be noise.
         with np.errstate(over="ignore", invalid="ignore"):
-            ev = self._compute(tau, omega, alpha)
+            ev = power_terms(self._k, tau, omega, alpha)
         # Any nan or inf in the inputs reaches τ_m (b, J_a ≥ 0 turn inf into inf or nan),
         # hence p and P: checking the (k,) bus power checks all three inputs.
         if not np.isfinite(ev.bus_power).all():
             self._raise_non_finite(tau=tau, omega=omega, alpha=alpha)
         return ev
-
-    def _compute(self, tau: np.ndarray, omega: np.ndarray, alpha: np.ndarray) -> EnergyEvaluation:
-        """The model's equations on checked (k, n) arrays (see :meth:`evaluate`)."""
-        c = self._k
-        k = tau.shape[_SAMPLE_AXIS]
-        terms = np.empty((_N_TERMS, k, c["n"]))
-        copper = terms[_COPPER]
-        viscous = terms[_VISCOUS]
-        coulomb = terms[_COULOMB]
-        rotor = terms[_ROTOR]
-        gearbox = terms[_GEARBOX]
-        drive = terms[_DRIVE]
-
-        # The friction and inertia torques go into their (adjacent) term slots first,
-        # and become powers there with one product by ω.
-        np.multiply(omega, c["inv_eps"], out=coulomb)
-        np.tanh(coulomb, out=coulomb)
-        coulomb *= c["coulomb"]
-        np.multiply(omega, c["viscous"], out=viscous)
-        np.multiply(alpha, c["inertia"], out=rotor)
-        tau_m = tau + rotor
-        tau_m += viscous
-        tau_m += coulomb
-        friction_and_rotor = terms[_VISCOUS : _ROTOR + 1]
-        friction_and_rotor *= omega
-
-        current = tau_m * c["inv_kt"]
-        voltage = current * c["resistance"]  # R i
-        np.multiply(voltage, current, out=copper)  # R i²
-        np.multiply(omega, c["k_e"], out=drive)  # scratch: back-EMF k_e ω
-        voltage += drive
-        motor_power = voltage * current
-        np.multiply(tau, omega, out=terms[_MECHANICAL])
-        np.multiply(tau_m, omega, out=gearbox)
-        gearbox *= c["gear"]
-        terms[_STANDBY] = c["standby"]
-
-        # d(p) = p/η_d (p ≥ 0) or λ η_d p (p < 0); drive loss = d(p) − p.
-        braking = np.minimum(motor_power, 0.0)
-        np.multiply(motor_power, c["motoring"] - 1.0, out=drive)
-        drive += braking * (c["braking"] - c["motoring"])
-        servo_power = motor_power + drive
-        servo_power += c["standby"]
-        # λ = 1 adds (1 − λ) η_d p to the braking samples.
-        braking *= c["braking_regen"] - c["braking"]
-        servo_power_regen = servo_power + braking
-
-        bus_power = servo_power @ c["ones"]
-        bus_power += c["electronics"]
-        bus_power_regen = servo_power_regen @ c["ones"]
-        bus_power_regen += c["electronics"]
-        saturated = np.abs(voltage) > c["v_bus"]
-        return EnergyEvaluation(
-            names=c["names"],
-            current=current,
-            voltage=voltage,
-            motor_power=motor_power,
-            servo_power=servo_power,
-            servo_power_regen=servo_power_regen,
-            bus_power=bus_power,
-            bus_power_regen=bus_power_regen,
-            terms=terms,
-            saturated=saturated,
-        )
-
-
-def _json_float(value: float) -> float | None:
-    number = float(value)
-    return number if math.isfinite(number) else None
-
-
-@dataclass(frozen=True)
-class EnergySummary:
-    """Energy figures of a metered run, in the units of both of the paper's tables.
-
-    Attributes:
-        energy: E = ∫ P dt, with the model's regeneration factor [J].
-        energy_regen_bound: The same run metered with λ = 1 (ideal regeneration) [J];
-            never above ``energy``.
-        charge: Q = ∫ P / V_bus dt = E / V_bus [A·s] (the paper's Table 1 column).
-        mean_current: Q / T, mean bus current [A].
-        mean_power: E / T [W].
-        peak_power: Largest sample of the bus power P [W].
-        duration: T = Σ dt [s].
-        distance: Distance along the path the run covered [m].
-        energy_per_metre: E / distance [J/m]; None when distance = 0.
-        metres_per_joule: distance / E [m/J]; None when E ≤ 0.
-        bus_voltage: V_bus [V].
-        regeneration: The model's regeneration factor λ [-].
-        by_actuator: Actuator name → energy its servo drew from the bus, ∫ p_s dt [J].
-            ``sum(by_actuator.values()) + by_term["electronics"] == energy``.
-        by_term: Term of :data:`ENERGY_TERMS` → energy over all actuators [J];
-            ``sum(by_term.values()) == energy``.
-        breakdown: Actuator name → (term of :data:`ACTUATOR_TERMS` → energy [J]);
-            each actuator's terms add up to its ``by_actuator`` entry.
-        saturated_time: Actuator name → time with |u| > V_bus [s].
-    """
-
-    energy: float
-    energy_regen_bound: float
-    charge: float
-    mean_current: float
-    mean_power: float
-    peak_power: float
-    duration: float
-    distance: float
-    energy_per_metre: float | None
-    metres_per_joule: float | None
-    bus_voltage: float
-    regeneration: float
-    by_actuator: dict[str, float]
-    by_term: dict[str, float]
-    breakdown: dict[str, dict[str, float]]
-    saturated_time: dict[str, float]
-
-    def to_dict(self) -> dict[str, Any]:
-        """Return the summary as plain JSON types (floats, None, nested dicts)."""
-        out: dict[str, Any] = {}
-        for key, value in self.__dict__.items():
-            if isinstance(value, dict):
-                out[key] = {
-                    name: (
-                        {t: _json_float(e) for t, e in entry.items()}
-                        if isinstance(entry, dict)
-                        else _json_float(entry)
-                    )
-                    for name, entry in value.items()
-                }
-            elif value is None:
-                out[key] = None
-            else:
-                out[key] = _json_float(value)
-        return out
-
-
-@dataclass(frozen=True)
-class EnergyLog:
-    """Per-tick record of an :class:`EnergyMeter`: one row per :meth:`EnergyMeter.add`.
-
-    Attributes:
-        names: (n,) actuator names, the column order.
-        time: (m,) time at the end of each tick [s].
-        duration: (m,) length of each tick, Σ dt [s].
-        bus_power: (m,) mean bus power P over the tick [W].
-        energy: (m,) energy so far, at the end of each tick [J].
-        charge: (m,) charge so far [A·s].
-        motor_current: (m, n) mean motor current i over the tick (signed) [A].
-        bus_current: (m, n) mean current each servo draws from the bus, p_s / V_bus [A].
-        saturated: (m, n) True if |u| > V_bus at any sample of the tick.
-    """
-
-    names: tuple[str, ...]
-    time: np.ndarray
-    duration: np.ndarray
-    bus_power: np.ndarray
-    energy: np.ndarray
-    charge: np.ndarray
-    motor_current: np.ndarray
-    bus_current: np.ndarray
-    saturated: np.ndarray
-
-    def to_dict(self) -> dict[str, Any]:
-        """Return the log as plain JSON types (lists of floats and booleans)."""
-        return {
-            key: list(value) if key == "names" else np.asarray(value).tolist()
-            for key, value in self.__dict__.items()
-        }
 
 
 class EnergyMeter:
@@ -585,9 +266,7 @@ class EnergyMeter:
 
     def __init__(self, model: EnergyModel) -> None:
         if not isinstance(model, EnergyModel):
-            raise ParameterError(
-                f"model = {model!r} has type {type(model).__name__}; accepted: an EnergyModel"
-            )
+            raise reject("model", model, "an EnergyModel")
         self._model = model
         self.reset()
 
@@ -643,24 +322,20 @@ class EnergyMeter:
 
     def _check_dt(self, dt: Any, k: int) -> np.ndarray:
         """Return the (k,) interval lengths [s] of the samples, from a scalar or an array."""
-        accepted = f"a finite number > 0 [s], or a (k,) = ({k},) array of them"
+        accepted = f"a number > 0 [s], or a (k,) = ({k},) array of them"
         if isinstance(dt, numbers.Real) and not isinstance(dt, bool):
             step = float(dt)
             if not (math.isfinite(step) and step > 0.0):
-                raise ParameterError(f"dt = {dt!r}; accepted: {accepted}")
+                raise reject("dt", dt, accepted)
             return np.full(k, step)
         try:
             steps = np.asarray(dt, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ParameterError(
-                f"dt = {dt!r} cannot be read ({exc}); accepted: {accepted}"
-            ) from exc
+            raise reject("dt", dt, accepted) from exc
         if steps.shape != (k,):
-            raise ParameterError(f"dt has shape {steps.shape}; accepted: {accepted}")
+            raise reject("dt.shape", steps.shape, f"({k},), one interval per sample")
         if not (np.isfinite(steps).all() and (steps > 0.0).all()):
-            raise ParameterError(
-                f"dt = {steps!r} holds a value <= 0 or non-finite; accepted: {accepted}"
-            )
+            raise reject("dt", steps, accepted)
         return steps
 
     def add(self, tau: Any, omega: Any, alpha: Any, dt: Any) -> EnergyEvaluation:
@@ -688,7 +363,7 @@ class EnergyMeter:
         motor_current = steps @ ev.current
         if np.count_nonzero(ev.saturated):
             self._saturated_time += steps @ ev.saturated
-            saturated = ev.saturated.any(axis=_SAMPLE_AXIS)
+            saturated = ev.saturated.any(axis=SAMPLE_AXIS)
         else:
             saturated = self._unsaturated
         self._energy += energy
@@ -752,10 +427,7 @@ class EnergyMeter:
             ParameterError: If ``distance`` is negative or not finite, or nothing has been
                 metered yet.
         """
-        accepted = "a finite number >= 0 [m]"
-        d = _check_real("distance", distance, accepted)
-        if d < 0.0:
-            raise ParameterError(f"distance = {distance!r}; accepted: {accepted}")
+        d = check_number("distance", distance, 0.0, unit="m")
         if self._duration <= 0.0:
             raise ParameterError(
                 "the meter holds no samples (duration 0 s); call add() before summary()"

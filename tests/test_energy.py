@@ -13,6 +13,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import mmqp.energy as energy_module
+import mmqp.energy_summary as energy_summary
+import mmqp.energy_terms as energy_terms
 from mmqp.actuators import ActuatorTable, load_actuator_table
 from mmqp.energy import (
     ACTUATOR_TERMS,
@@ -389,65 +391,73 @@ def raises(message):
 
 @pytest.mark.parametrize("lam", [-0.1, 1.5])
 def test_regeneration_out_of_range(table, lam):
-    with raises(f"regeneration = {lam!r}; accepted: a number in [0, 1]"):
+    with raises(f"regeneration = {lam!r} is not accepted; accepted: a number in [0, 1]"):
         EnergyModel(table, regeneration=lam)
 
 
 def test_regeneration_not_finite(table):
-    with raises("regeneration = nan is not finite; accepted: a number in [0, 1]"):
+    with raises("regeneration = nan is not accepted; accepted: a number in [0, 1]"):
         EnergyModel(table, regeneration=math.nan)
 
 
 def test_regeneration_not_a_number(table):
-    with raises("regeneration = True has type bool; accepted: a number in [0, 1]"):
+    with raises("regeneration = True is not accepted; accepted: a number in [0, 1]"):
         EnergyModel(table, regeneration=True)
 
 
 @pytest.mark.parametrize("eps", [0.0, -0.01])
 def test_smoothing_speed_not_positive(table, eps):
-    with raises(f"smoothing_speed = {eps!r}; accepted: a finite number > 0 [rad/s]"):
+    with raises(f"smoothing_speed = {eps!r} is not accepted; accepted: a number > 0 [rad/s]"):
         EnergyModel(table, smoothing_speed=eps)
 
 
 def test_smoothing_speed_not_finite(table):
-    with raises("smoothing_speed = inf is not finite; accepted: a finite number > 0"):
+    with raises("smoothing_speed = inf is not accepted; accepted: a number > 0 [rad/s]"):
         EnergyModel(table, smoothing_speed=math.inf)
 
 
 def test_table_of_the_wrong_type():
-    with raises("table = 'urdf/actuators.toml' has type str; accepted: an ActuatorTable"):
+    with raises("table = 'urdf/actuators.toml' is not accepted; accepted: an ActuatorTable"):
         EnergyModel("urdf/actuators.toml")  # type: ignore[arg-type]
 
 
 def test_include_rotor_inertia_not_a_bool(table):
-    with raises("include_rotor_inertia = 1; accepted: True or False"):
+    with raises("include_rotor_inertia = 1 is not accepted; accepted: true or false"):
         EnergyModel(table, include_rotor_inertia=1)  # type: ignore[arg-type]
 
 
 def test_wrong_number_of_actuators(table):
     model = EnergyModel(table)
     good = np.zeros((50, 8))
-    with raises("tau has shape (50, 7); accepted: (k, 8), k samples of the 8 actuators left"):
+    with raises(
+        "tau.shape = (50, 7) is not accepted; accepted: (k, 8), k samples of the 8 actuators left"
+    ):
         model.evaluate(np.zeros((50, 7)), good, good)
 
 
 def test_one_dimensional_samples(table):
     model = EnergyModel(table)
     good = np.zeros((1, 8))
-    with raises("omega has shape (8,); accepted: (k, 8)"):
+    with raises("omega.shape = (8,) is not accepted; accepted: (k, 8)"):
         model.evaluate(good, np.zeros(8), good)
 
 
 def test_shapes_that_differ(table):
     model = EnergyModel(table)
-    with raises("tau, omega and alpha have shapes (50, 8), (50, 8) and (49, 8)"):
+    with raises(
+        "(tau, omega, alpha) shapes = ((50, 8), (50, 8), (49, 8)) is not accepted; "
+        "accepted: one shape (k, 8)"
+    ):
         model.evaluate(np.zeros((50, 8)), np.zeros((50, 8)), np.zeros((49, 8)))
 
 
 def test_samples_that_are_not_numbers(table):
     model = EnergyModel(table)
     good = np.zeros((1, 8))
-    with raises("alpha cannot be read as a float array"):
+    with pytest.raises(
+        ParameterError,
+        match=r"alpha = \[\['fast', .*\]\] is not accepted; accepted: a \(k, 8\) array",
+    ):
         model.evaluate(good, good, [["fast"] * 8])
 
 
@@ -457,7 +467,10 @@ def test_non_finite_samples(table, name, bad):
     model = EnergyModel(table)
     arrays = {key: np.ones((5, 8)) for key in ("tau", "omega", "alpha")}
     arrays[name][3, 2] = bad
-    with raises(f"{name}[3, 2] = {bad!r} (actuator 'joint1') is not finite"):
+    with raises(
+        f"{name}[3, 2] = {bad!r} is not accepted; accepted: a finite number "
+        "(sample 3 of actuator 'joint1')"
+    ):
         model.evaluate(**arrays)
 
 
@@ -472,7 +485,7 @@ def test_overflowing_samples(table):
 def test_dt_not_positive(table, dt):
     meter = EnergyMeter(EnergyModel(table))
     zeros = np.zeros((50, 8))
-    with raises(f"dt = {dt!r}; accepted: a finite number > 0 [s], or a (k,) = (50,) array"):
+    with raises(f"dt = {dt!r} is not accepted; accepted: a number > 0 [s], or a (k,) = (50,)"):
         meter.add(zeros, zeros, zeros, dt)
     assert meter.duration == 0.0 and meter.log().time.shape == (0,)
 
@@ -480,21 +493,21 @@ def test_dt_not_positive(table, dt):
 def test_dt_of_the_wrong_shape(table):
     meter = EnergyMeter(EnergyModel(table))
     zeros = np.zeros((50, 8))
-    with raises("dt has shape (49,); accepted: a finite number > 0 [s], or a (k,) = (50,)"):
+    with raises("dt.shape = (49,) is not accepted; accepted: (50,), one interval per sample"):
         meter.add(zeros, zeros, zeros, np.full(49, 1e-3))
 
 
 def test_dt_array_with_a_zero(table):
     meter = EnergyMeter(EnergyModel(table))
     zeros = np.zeros((3, 8))
-    with raises("holds a value <= 0 or non-finite; accepted: a finite number > 0 [s]"):
+    with raises("is not accepted; accepted: a number > 0 [s], or a (k,) = (3,) array"):
         meter.add(zeros, zeros, zeros, [1e-3, 0.0, 1e-3])
 
 
 @pytest.mark.parametrize("distance", [-1.0, math.nan])
 def test_bad_distance(table, distance):
     meter, _ = meter_ticks(EnergyModel(table), np.random.default_rng(0), ticks=1)
-    with raises("distance = nan is not finite" if math.isnan(distance) else "distance = -1.0"):
+    with raises(f"distance = {distance!r} is not accepted; accepted: a number >= 0 [m]"):
         meter.summary(distance)
 
 
@@ -504,37 +517,49 @@ def test_summary_of_an_empty_meter(table):
 
 
 def test_meter_of_the_wrong_type(table):
-    with raises("has type ActuatorTable; accepted: an EnergyModel"):
+    with raises("model = ActuatorTable(") as info:
         EnergyMeter(table)  # type: ignore[arg-type]
+    assert str(info.value).endswith("is not accepted; accepted: an EnergyModel")
 
 
 def test_unknown_term(table):
     ev = EnergyModel(table).evaluate(np.zeros((1, 8)), np.zeros((1, 8)), np.zeros((1, 8)))
-    with raises("term = 'heat' is not a power term; accepted: copper, mechanical"):
+    with raises("term = 'heat' is not accepted; accepted: one of copper, mechanical"):
         ev.term("heat")
 
 
 def test_charge_to_energy_bad_voltage():
-    with raises("bus_voltage = 0.0; accepted: a finite number > 0 [V]"):
+    with raises("bus_voltage = 0.0 is not accepted; accepted: a number > 0 [V]"):
         charge_to_energy(1.0, bus_voltage=0.0)
 
 
 def test_charge_to_energy_bad_charge():
-    with raises("charge = nan is not finite; accepted: a finite number [A·s]"):
+    with raises("charge = nan is not accepted; accepted: a finite number [A·s]"):
         charge_to_energy(math.nan)
 
 
 # --- API -------------------------------------------------------------------------------------
 
 
-def test_public_api_is_sorted_and_resolves():
-    names = energy_module.__all__
+@pytest.mark.parametrize("module", [energy_module, energy_summary, energy_terms])
+def test_public_api_is_sorted_and_resolves(module):
+    names = module.__all__
 
     def isort_key(name):
         return (0 if name.isupper() else 1 if name[0].isupper() else 2), name
 
     assert names == sorted(names, key=isort_key)
-    assert all(hasattr(energy_module, name) for name in names)
+    assert all(hasattr(module, name) for name in names)
+
+
+def test_energy_re_exports_the_summary_and_the_terms():
+    """``from mmqp.energy import X`` keeps working for the names that moved."""
+    for module in (energy_summary, energy_terms):
+        for name in set(module.__all__) & set(energy_module.__all__):
+            assert getattr(energy_module, name) is getattr(module, name), name
+    moved = {"ACTUATOR_TERMS", "ENERGY_TERMS", "EnergyEvaluation", "PAPER_BUS_VOLTAGE"}
+    moved |= {"EnergyLog", "EnergySummary", "charge_to_energy", "energy_to_charge"}
+    assert moved <= set(energy_module.__all__)
 
 
 def test_model_is_frozen_and_comparable(table):
