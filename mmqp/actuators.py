@@ -329,9 +329,9 @@ class ActuatorTable:
             object.__setattr__(self, key, _check_number(getattr(self, key), key, rule, unit, where))
         actuators = tuple(self.actuators)
         if not actuators or not all(isinstance(a, ActuatorSpec) for a in actuators):
-            raise ActuatorError(
-                f"{where}: actuators = {self.actuators!r}; accepted: a non-empty sequence "
-                "of ActuatorSpec"
+            accepted = "a non-empty sequence of ActuatorSpec"
+            raise reject(
+                "actuators", self.actuators, accepted, error=ActuatorError, where=_prefix(where)
             )
         object.__setattr__(self, "actuators", actuators)
         for attr in ("name", "joint"):
@@ -372,7 +372,8 @@ class ActuatorTable:
         for spec in self.actuators:
             if spec.name == name:
                 return spec
-        raise ActuatorError(f"no actuator named {name!r}; valid names: {', '.join(self.names)}")
+        accepted = f"the name of an actuator of the table, {one_of(self.names)}"
+        raise reject("name", name, accepted, error=ActuatorError)
 
     def by_role(self, role: str) -> ActuatorSpec:
         """The platform side motor of ``role``.
@@ -391,7 +392,8 @@ class ActuatorTable:
             if spec.role == role:
                 return spec
         roles = ", ".join(f"{spec.name}: {spec.role}" for spec in self.actuators)
-        raise ActuatorError(f"no actuator has role {role!r}; the table's roles: {roles}")
+        accepted = f"a role an actuator of the table has ({roles})"
+        raise reject("role", role, accepted, error=ActuatorError)
 
     def by_joint(self, joint: str) -> ActuatorSpec:
         """The actuator whose ``joint`` is ``joint`` (a URDF joint, or a side's label).
@@ -408,8 +410,9 @@ class ActuatorTable:
         for spec in self.actuators:
             if spec.joint == joint:
                 return spec
-        joints = ", ".join(spec.joint for spec in self.actuators)
-        raise ActuatorError(f"no actuator drives joint {joint!r}; valid joints: {joints}")
+        joints = [spec.joint for spec in self.actuators]
+        accepted = f"the joint of an actuator of the table, {one_of(joints)}"
+        raise reject("joint", joint, accepted, error=ActuatorError)
 
 
 def _require_table(parent: dict[str, Any], key: str, where: str) -> dict[str, Any]:

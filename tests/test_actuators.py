@@ -255,9 +255,15 @@ def test_spec_fields_are_the_table_keys():
 
 
 def test_by_name_and_by_joint_name_the_valid_options(table):
-    with pytest.raises(ActuatorError, match=r"no actuator named 'elbow'.*joint1, joint2"):
+    with pytest.raises(
+        ActuatorError,
+        match=r"name = 'elbow' is not accepted; accepted: .*one of left, right, joint1, joint2",
+    ):
         table.by_name("elbow")
-    with pytest.raises(ActuatorError, match=r"no actuator drives joint 'wheel_fl_joint'.*left"):
+    with pytest.raises(
+        ActuatorError,
+        match=r"joint = 'wheel_fl_joint' is not accepted; accepted: .*one of left, right, joint1",
+    ):
         table.by_joint("wheel_fl_joint")
 
 
@@ -318,7 +324,9 @@ def test_by_role_names_the_roles(table):
     arm_only = dataclasses.replace(
         table, actuators=tuple(a for a in table.actuators if a.role == ROLE_ARM)
     )
-    with pytest.raises(ActuatorError, match=r"no actuator has role 'drive-left'; .*joint1: arm"):
+    with pytest.raises(
+        ActuatorError, match=r"role = 'drive-left' is not accepted; .*\(joint1: arm, "
+    ):
         arm_only.by_role(ROLE_DRIVE_LEFT)
     with pytest.raises(ActuatorError, match=r"role = 'arm' is not accepted; .*drive-left"):
         table.by_role(ROLE_ARM)
