@@ -156,7 +156,7 @@ class Plant:
         options: The options; None for the defaults.
 
     Raises:
-        ParameterError: A physical parameter or an option is out of range, or the
+        ParameterError: A physical parameter or an option is not accepted, or the
             table does not match the robot (the message names the value).
     """
 
