@@ -26,6 +26,7 @@ from .errors import ConfigError
 from .kinematic import DEFAULT_GAINS, DEFAULT_T0
 from .limits import DEFAULT_FAMILIES, LIMIT_FAMILIES
 from .options import Option, convert
+from .plant.options import GROUND_MODELS
 from .resolve import DEFAULT_BACKEND, FALLBACKS, RESOLVERS
 from .secondary import SECONDARIES
 from .speed import SPEED_LAWS
@@ -166,7 +167,7 @@ class Scenario:
     )  # fmt: skip
     ground: str = _option(
         "kozlowski", section="plant", key="ground", kind="choice",
-        choices="mmqp.plant:GROUND_MODELS", help="ground model",
+        choices=GROUND_MODELS, help="ground model",
     )  # fmt: skip
     regeneration: float = _option(
         0.0, section="plant", key="regeneration", low=0.0, high=1.0,
