@@ -17,7 +17,8 @@ from mmqp.actuators import load_actuator_table
 
 URDF_DIR = Path(str(importlib.resources.files("mmqp.urdf")))
 URDF_PATH = URDF_DIR / "paper_robot.urdf"
-BUILD_SCRIPT = URDF_DIR / "build_paper_robot.py"
+#: The generator is a development tool in the checkout, not part of the package.
+BUILD_SCRIPT = Path(__file__).resolve().parents[1] / "tools" / "build_paper_robot.py"
 
 ARM_JOINTS = [f"joint{i}" for i in range(1, 7)]
 WHEEL_JOINTS = ["wheel_fl_joint", "wheel_rl_joint", "wheel_fr_joint", "wheel_rr_joint"]

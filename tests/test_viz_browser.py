@@ -1,6 +1,6 @@
 """The viewer in a real browser: Debian's Chromium, headless, on the exported page.
 
-Each test renders a page once with ``viz.browser.capture`` (a screenshot and
+Each test renders a page once with ``helpers.browser.capture`` (a screenshot and
 the DOM after the page's scripts ran) and checks both: the screenshot shows a
 drawn 3D canvas with the robot's and the Runs' colours, and the page's own
 status says its scene holds the ghosts, robots and traces the commands asked
@@ -20,9 +20,10 @@ import umsgpack
 import viz
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from viz.browser import BrowserError, capture, check_render, find_chromium, page_status
 from viz.page import COMMANDS_VARIABLE
 from viz.scene import ROOT, SceneOptions, build_scene
+
+from helpers.browser import BrowserError, capture, check_render, find_chromium, page_status
 
 STROBE = 6
 

@@ -5,13 +5,14 @@ and its energy meter, the ROC speed law, 12.8 m, just under one lap): the
 paper's closed-form law (``pinv``, W = I) and the weighted QP with the energy
 weighting (``qp``, ``energy``). Builds their two-run stroboscopic scene (10
 ghosts each, at the same path points), exports the static HTML, renders it in
-headless Chromium and checks the picture (:func:`viz.browser.check_render`)
-before writing it. About 20 s; needs Debian's ``chromium``.
+headless Chromium with the test suite's helper (``tests/helpers/browser.py``)
+and checks the picture (``check_render``) before writing it. About 20 s; needs
+Debian's ``chromium`` and the ``test`` extra (meshcat, pillow).
 
-Run from the repository root (``pip install -e .[test]`` makes ``viz`` importable)::
+Run from the repository root after ``pip install -e ".[test]"``::
 
-    .venv/bin/python -m viz.make_screenshot                 # 3D view -> viz/screenshot.png
-    .venv/bin/python -m viz.make_screenshot --camera top --out /tmp/top.png --html /tmp/top.html
+    .venv/bin/python tools/make_screenshot.py              # 3D view -> viz/screenshot.png
+    .venv/bin/python tools/make_screenshot.py --camera top --out /tmp/top.png --html /tmp/top.html
 """
 
 from __future__ import annotations
@@ -26,13 +27,17 @@ from pathlib import Path as FilePath
 
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from viz.browser import BrowserError, capture, check_render, page_status
 from viz.page import write_html
 from viz.scene import CAMERA_NAMES, SceneOptions, build_scene
 
+ROOT = FilePath(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))  # the Chromium helper lives beside the tests
+
+from helpers.browser import BrowserError, capture, check_render, page_status  # noqa: E402
+
 __all__ = ["DISTANCE", "GHOSTS", "main", "make_screenshot"]
 
-logger = logging.getLogger("viz.make_screenshot")
+logger = logging.getLogger("make_screenshot")
 
 #: Progress of each Run [m]: just under one lap of the ellipse (12.84 m).
 DISTANCE = 12.8
@@ -41,14 +46,14 @@ DISTANCE = 12.8
 GHOSTS = 10
 
 #: Where the picture goes by default.
-DEFAULT_OUT = FilePath(__file__).resolve().parent / "screenshot.png"
+DEFAULT_OUT = ROOT / "viz" / "screenshot.png"
 
 
 def make_screenshot(out: FilePath, *, camera: str = "3d", html: FilePath | None = None) -> FilePath:
     """Simulate, build, export, render and check the two-run scene; write ``out``.
 
     Raises:
-        viz.browser.BrowserError: Chromium is missing or the page did not render.
+        BrowserError: Chromium is missing or the page did not render.
     """
     law = Scenario(distance=DISTANCE)
     qp = law.replace(resolver="qp", weights="energy")

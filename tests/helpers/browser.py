@@ -1,8 +1,11 @@
 """Headless Chromium: render a viewer page to PNG, read its DOM, check it was drawn.
 
-Used by ``viz/make_screenshot.py`` and the browser tests. Chromium runs with
-:data:`CHROMIUM_FLAGS` (headless, no sandbox, no GPU, no background network
-traffic), a fresh ``--user-data-dir`` each time, a virtual window of
+A test helper, not part of the installed packages: the browser tests
+(``tests/test_viz_browser.py``, which import it as ``helpers.browser``) and
+``tools/make_screenshot.py`` use it.
+
+Chromium runs with :data:`CHROMIUM_FLAGS` (headless, no sandbox, no GPU, no
+background network traffic), a fresh ``--user-data-dir`` each time, a virtual window of
 :data:`WINDOW` pixels and ``--virtual-time-budget`` so the page's scripts and
 WebGL have drawn before the capture. WebGL runs on SwiftShader, Chromium's
 CPU renderer (``--enable-unsafe-swiftshader``: the page is our own file).
@@ -169,7 +172,7 @@ def capture(
 
 
 def page_status(dom: str) -> dict:
-    """Return the JSON of the page's ``mmqp-status`` element (see :mod:`viz.page`).
+    """Return the JSON of the page's ``mmqp-status`` element (see ``viz.page``).
 
     Raises:
         BrowserError: The DOM holds no status, or it is not JSON (the page's
