@@ -55,7 +55,7 @@ HEIGHT_SAMPLES = 4096
 #: Seed of the height-range sampling (results are reproducible).
 HEIGHT_SEED = 20191001
 
-# Paper robot geometry (see urdf/build_paper_robot.py and urdf/actuators.toml).
+# Paper robot geometry (see tools/build_paper_robot.py and urdf/actuators.toml).
 PAPER_URDF = "paper_robot.urdf"
 PAPER_ARM_JOINTS = ("joint1", "joint2", "joint3", "joint4", "joint5", "joint6")
 PAPER_LEFT_WHEELS = ("wheel_fl_joint", "wheel_rl_joint")

@@ -12,7 +12,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
-from .. import __version__
+from .._version import __version__
 from ..errors import MmqpError, SimulationError
 from ._shared import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED
 from .bench import _add_bench_parser

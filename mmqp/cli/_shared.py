@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 
+from ..errors import MmqpError
 from ..scenario import (
     LIMIT_FAMILIES,
     Scenario,
@@ -24,6 +26,16 @@ EXIT_INTERRUPTED = 130
 
 
 DEFAULTS = Scenario()
+
+
+def _require_extra(module: str, extra: str, what: str) -> None:
+    """Stop before any work, naming the extra, when ``module`` is not installed.
+
+    Raises:
+        MmqpError: ``module`` cannot be found (``main`` prints it as one line).
+    """
+    if importlib.util.find_spec(module) is None:
+        raise MmqpError(f'{what} needs {module}; install it with `pip install "mmqp[{extra}]"`')
 
 
 class _DefaultsFormatter(argparse.HelpFormatter):

@@ -113,6 +113,28 @@ def _settings(args: argparse.Namespace):
     return dataclasses.replace(base, **changes)
 
 
+def _left_out(sections: tuple[str, ...]) -> str | None:
+    """Return one line naming what a missing extra leaves out of ``sections``, or None."""
+    from ..benchmarks.backends import backend_names
+    from ..benchmarks.natives import NATIVE_BACKENDS
+    from ..benchmarks.pink_baseline import pink_available
+
+    parts, extras = [], []
+    if "pink" in sections and not pink_available():
+        parts.append("the pink section (pin-pink)")
+        extras.append("bench")
+    missing = [b for b in NATIVE_BACKENDS if b not in backend_names()]
+    if {"backends", "pink"} & set(sections) and missing:
+        parts.append(f"the backends {', '.join(missing)}")
+        extras.append("solvers")
+    if not parts:
+        return None
+    return (
+        f"mmqp bench: not installed, so left out: {'; '.join(parts)}; "
+        f'install with `pip install "mmqp[{",".join(extras)}]"`'
+    )
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -120,6 +142,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from ..benchmarks.tables import format_bench, write_bench
 
     settings = _settings(args)  # ConfigError names a bad robot, section or count
+    note = _left_out(settings.sections)
+    if note is not None:
+        print(note, file=sys.stderr)
     out = args.out or FilePath("runs") / time.strftime("bench-%Y%m%d-%H%M%S")
     n_robot = len({"stages", "backends", "pink"} & set(settings.sections))
     steps = len(settings.robots) * (n_robot + 1 if n_robot else 0)

@@ -19,6 +19,7 @@ from ._shared import (
     _DefaultsFormatter,
     _name_list,
     _positive_int,
+    _require_extra,
 )
 
 
@@ -118,6 +119,8 @@ def _add_sweep_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    if args.scheduler is not None:
+        _require_extra("distributed", "sweep", "--scheduler (a Dask cluster)")
     from tqdm import tqdm
 
     from ..config import load_scenario_fields
@@ -158,6 +161,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    if args.scheduler is not None and not args.report:
+        _require_extra("distributed", "sweep", "--scheduler (a Dask cluster)")
     from tqdm import tqdm
 
     from ..experiments.sweep import (
