@@ -4,7 +4,9 @@
 checkout, so the tree is left as it was); ``twine check`` reads both. The wheel
 goes into a fresh virtual environment with its declared dependencies and no
 extras (pip uses the machine's index and cache), and ``mmqp compare --quick`` and
-``mmqp run`` run there from an empty folder. About 1.5-2.5 minutes.
+``mmqp run`` run there from an empty folder; ``mmqp view`` and ``--scheduler``
+stop at once with the extra they need. About 2 minutes alone on 2 cores (half of
+it the install).
 """
 
 from __future__ import annotations
@@ -158,3 +160,20 @@ def test_the_plain_install_runs_the_main_job(plain_env, tmp_path):
     located = _run([python, "-c", "import mmqp; print(mmqp.__file__)"], timeout=60,
                    cwd=tmp_path, env=env).stdout  # fmt: skip
     assert Path(located.strip()).is_relative_to(plain_env.parent), located
+
+
+def test_the_plain_install_names_the_extra_a_command_lacks(plain_env, tmp_path):
+    env, mmqp = _clean_env(), plain_env / "mmqp"
+    spec = ROOT / "examples" / "sweep_gains.toml"
+    cases = [
+        (["view", "nowhere", "--html", "v.html"], "mmqp[viz]"),
+        (["sweep", spec, "--scheduler", "tcp://127.0.0.1:9", "--out", "sw"], '"mmqp[sweep]"'),
+        (["compare", "--quick", "--scheduler", "tcp://127.0.0.1:9", "--out", "c"], '"mmqp[sweep]"'),
+    ]
+    for args, extra in cases:
+        proc = subprocess.run([mmqp, *args], cwd=tmp_path, env=env, capture_output=True,
+                              text=True, timeout=RUN_TIMEOUT, check=False)  # fmt: skip
+        assert proc.returncode == 2, (args, proc.stdout, proc.stderr)
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and extra in lines[0], (args, proc.stderr)
+    assert not list(tmp_path.iterdir()), "a command did some work before it stopped"
