@@ -18,6 +18,7 @@ import importlib
 import logging
 from typing import TYPE_CHECKING, Any
 
+from ._version import __version__
 from .errors import (
     ActuatorError,
     ConfigError,
@@ -31,8 +32,6 @@ from .errors import (
     SimulationError,
     UnreachablePathError,
 )
-
-__version__ = "0.1.0"
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

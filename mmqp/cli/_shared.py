@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 from typing import Any
 
+from ..errors import MmqpError
 from ..options import NONE_VALUE, Option
 from ..scenario import OPTIONS, Scenario
 
@@ -46,6 +48,16 @@ FLAG_GROUPS = {
     "resolver": "controller",
     "plant": "plant and energy",
 }
+
+
+def _require_extra(module: str, extra: str, what: str) -> None:
+    """Stop before any work, naming the extra, when ``module`` is not installed.
+
+    Raises:
+        MmqpError: ``module`` cannot be found (``main`` prints it as one line).
+    """
+    if importlib.util.find_spec(module) is None:
+        raise MmqpError(f'{what} needs {module}; install it with `pip install "mmqp[{extra}]"`')
 
 
 class _DefaultsFormatter(argparse.HelpFormatter):
