@@ -18,7 +18,6 @@ from ._shared import (
     _positive_int,
 )
 
-
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
 

@@ -9,7 +9,6 @@ from pathlib import Path as FilePath
 from ..errors import MmqpError
 from ._shared import EXIT_OK, _DefaultsFormatter
 
-
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
 
