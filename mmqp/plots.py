@@ -1,6 +1,13 @@
-"""Figures of Runs as PNG files (matplotlib, imported only when a figure is drawn).
+"""Figures as PNG files or bytes (matplotlib, imported only when a figure is drawn).
 
-Each function takes one or more labelled Runs and writes one PNG atomically:
+The helpers every figure of the package uses:
+
+* :func:`pyplot`: matplotlib.pyplot on the Agg backend, or an error naming the
+  package to install;
+* :func:`figure_png`: a figure rendered to PNG bytes (at :data:`DPI`) and closed;
+* :func:`label_panel`: title, axis labels, grid and legend of one axes.
+
+Each ``plot_*`` function takes one or more labelled Runs and writes one PNG atomically:
 
 * :func:`plot_errors`: end-effector error per axis over time (the paper's Figs. 9, 16);
 * :func:`plot_velocities`: platform (u, ω) and arm joint commands (Figs. 11, 20);
@@ -17,7 +24,7 @@ from __future__ import annotations
 
 import io
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -29,11 +36,17 @@ from .run import Run
 
 __all__ = [
     "DPI",
+    "GRID_ALPHA",
+    "INSTALL_HINT",
+    "TOP_VIEW_STROKES",
+    "figure_png",
+    "label_panel",
     "plot_currents",
     "plot_errors",
     "plot_power",
     "plot_top_view",
     "plot_velocities",
+    "pyplot",
 ]
 
 #: Resolution of the PNG files [dots per inch].
@@ -42,52 +55,103 @@ DPI = 120
 #: Number of arm strokes drawn along the path in the top view.
 TOP_VIEW_STROKES = 40
 
+#: Opacity of every axes' grid lines.
+GRID_ALPHA = 0.3
+
+#: What the error says when matplotlib is missing.
+INSTALL_HINT = "drawing figures needs matplotlib; install it with `pip install mmqp[plot]`"
+
 Labelled = Sequence[tuple[str, Run]]
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """Return matplotlib.pyplot on the Agg backend.
+
+    Raises:
+        MmqpError: matplotlib is not installed (the message says how to install it).
+    """
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise MmqpError(
-            "drawing figures needs matplotlib; install it with `pip install mmqp[plot]`"
-        ) from exc
+        raise MmqpError(INSTALL_HINT) from exc
     return plt
 
 
-def _save(fig: Any, path: str | os.PathLike[str]) -> FilePath:
-    plt = _pyplot()
+def figure_png(fig: Any) -> bytes:
+    """Render a matplotlib figure to PNG bytes (at :data:`DPI`, tight box) and close it."""
+    plt = pyplot()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight")
     plt.close(fig)
+    return buffer.getvalue()
+
+
+def label_panel(
+    ax: Any,
+    *,
+    title: str | None = None,
+    xlabel: str | None = None,
+    ylabel: str | None = None,
+    title_size: float | None = None,
+    legend: Mapping[str, Any] | None = None,
+) -> None:
+    """Title, label, grid and legend one axes (the parts given).
+
+    Args:
+        ax: A matplotlib axes.
+        title: Its title, or None for none.
+        xlabel: Its x-axis label, or None.
+        ylabel: Its y-axis label, or None.
+        title_size: Font size of the title (None: matplotlib's default).
+        legend: Keyword arguments of ``ax.legend`` (an empty mapping for its
+            defaults), or None for no legend.
+    """
+    if title is not None:
+        if title_size is None:
+            ax.set_title(title)
+        else:
+            ax.set_title(title, fontsize=title_size)
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
+    ax.grid(alpha=GRID_ALPHA)
+    if legend is not None:
+        ax.legend(**legend)
+
+
+def _save(fig: Any, path: str | os.PathLike[str]) -> FilePath:
+    png = figure_png(fig)
     with atomic_write(path, "wb") as f:
-        f.write(buffer.getvalue())
+        f.write(png)
     return FilePath(path)
 
 
 def plot_errors(runs: Labelled, path: str | os.PathLike[str]) -> FilePath:
     """Plot h_d − h per axis [mm] over time for each labelled Run; return the PNG's path."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.6 * len(runs)), squeeze=False)
     for ax, (label, run) in zip(axes[:, 0], runs, strict=True):
         err = (run["h_d"] - run["h"]) * 1e3
         for k, axis in enumerate("xyz"):
             ax.plot(run["t"], err[:, k], lw=0.8, label=f"error {axis}")
-        ax.set_title(label)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("error [mm]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        label_panel(
+            ax,
+            title=label,
+            xlabel="time [s]",
+            ylabel="error [mm]",
+            legend={"loc": "upper right", "fontsize": 8},
+        )
     fig.tight_layout()
     return _save(fig, path)
 
 
 def plot_velocities(runs: Labelled, path: str | os.PathLike[str]) -> FilePath:
     """Plot the platform commands (u, ω) and the arm joint commands of each Run."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(len(runs), 2, figsize=(11, 2.8 * len(runs)), squeeze=False)
     for row, (label, run) in zip(axes, runs, strict=True):
         v = run["v_c"]
@@ -98,9 +162,9 @@ def plot_velocities(runs: Labelled, path: str | os.PathLike[str]) -> FilePath:
             row[1].plot(run["t"], v[:, k], lw=0.7, label=f"q̇{k - 1}")
         row[1].set_title(f"{label}: arm [rad/s]")
         for ax in row:
-            ax.set_xlabel("time [s]")
-            ax.grid(alpha=0.3)
-            ax.legend(loc="upper right", fontsize=7, ncol=2)
+            label_panel(
+                ax, xlabel="time [s]", legend={"loc": "upper right", "fontsize": 7, "ncol": 2}
+            )
     fig.tight_layout()
     return _save(fig, path)
 
@@ -122,32 +186,33 @@ def plot_currents(runs: Labelled, path: str | os.PathLike[str], names: Sequence[
         path: Output PNG.
         names: Actuator names, in the columns' order.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.8 * len(runs)), squeeze=False)
     for ax, (label, run) in zip(axes[:, 0], runs, strict=True):
         current = _require(run, "bus_current", label)
         for k, name in enumerate(names):
             ax.plot(run["t"], current[:, k], lw=0.6, label=name)
         ax.plot(run["t"], current.sum(axis=1), lw=1.0, color="k", label="total")
-        ax.set_title(label)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("current [A]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        label_panel(
+            ax,
+            title=label,
+            xlabel="time [s]",
+            ylabel="current [A]",
+            legend={"loc": "upper right", "fontsize": 7, "ncol": 3},
+        )
     fig.tight_layout()
     return _save(fig, path)
 
 
 def plot_power(runs: Labelled, path: str | os.PathLike[str]) -> FilePath:
     """Plot the bus power [W] over time of each metered Run in one axes."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.2))
     for label, run in runs:
         ax.plot(run["t"], _require(run, "bus_power", label), lw=0.7, label=label)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("bus power [W]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    label_panel(
+        ax, xlabel="time [s]", ylabel="bus power [W]", legend={"loc": "upper right", "fontsize": 8}
+    )
     fig.tight_layout()
     return _save(fig, path)
 
@@ -161,7 +226,7 @@ def plot_top_view(
     progress along the path (over the last loop of a closed path), like the
     stroboscopic views of the paper's Fig. 12.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(runs), figsize=(5.5 * len(runs), 5.5), squeeze=False)
     for ax, (label, run) in zip(axes[0], runs, strict=True):
         h, hd, base, s = run["h"], run["h_d"], run["base"], run["s_d"]
@@ -179,10 +244,12 @@ def plot_top_view(
             c, si = np.cos(base[k, 2]), np.sin(base[k, 2])
             ax.arrow(base[k, 0], base[k, 1], 0.15 * c, 0.15 * si, width=0.01, color="tab:blue")
         ax.set_aspect("equal")
-        ax.set_title(label)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        label_panel(
+            ax,
+            title=label,
+            xlabel="x [m]",
+            ylabel="y [m]",
+            legend={"loc": "upper right", "fontsize": 8},
+        )
     fig.tight_layout()
     return _save(fig, path)

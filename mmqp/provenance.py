@@ -1,14 +1,43 @@
-"""Which versions of which packages produced a result (recorded beside it)."""
+"""Where and with what a result was produced: package versions and the machine.
+
+Every machine record the package writes beside a result comes from here: the
+versions of the packages it depends on (:func:`versions`, :func:`package_versions`)
+and the machine it ran on (:func:`machine`: CPU count, processor, CPU model,
+platform).
+"""
 
 from __future__ import annotations
 
+import os
+import platform
 from collections.abc import Iterable
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any, NamedTuple
 
-__all__ = ["NOT_INSTALLED", "package_versions"]
+__all__ = [
+    "CPUINFO",
+    "NOT_INSTALLED",
+    "RESULT_PACKAGES",
+    "UNKNOWN_CPU",
+    "Machine",
+    "cpu_model",
+    "machine",
+    "package_versions",
+    "versions",
+]
 
 #: The version recorded for a package that is not installed.
 NOT_INSTALLED = "not installed"
+
+#: Packages whose versions the experiments' rows and manifests record.
+RESULT_PACKAGES = ("mmqp", "pin", "numpy", "scipy", "qpsolvers", "daqp", "dask", "distributed")
+
+#: Where Linux describes the CPU.
+CPUINFO = Path("/proc/cpuinfo")
+
+#: The CPU model recorded when neither /proc/cpuinfo nor the platform names one.
+UNKNOWN_CPU = "unknown"
 
 
 def package_versions(names: Iterable[str]) -> dict[str, str]:
@@ -20,3 +49,49 @@ def package_versions(names: Iterable[str]) -> dict[str, str]:
         except PackageNotFoundError:
             out[name] = NOT_INSTALLED
     return out
+
+
+def versions(names: Iterable[str] = RESULT_PACKAGES) -> dict[str, str]:
+    """Return the versions of ``names`` (:func:`package_versions`), then Python's."""
+    return {**package_versions(names), "python": platform.python_version()}
+
+
+def cpu_model() -> str:
+    """Return the CPU's model name (from /proc/cpuinfo where there is one)."""
+    try:
+        for line in CPUINFO.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or UNKNOWN_CPU
+
+
+class Machine(NamedTuple):
+    """The machine a result was produced on.
+
+    Attributes:
+        cpu_count: Logical CPUs (``os.cpu_count()``; None if unknown).
+        processor: The processor as the platform names it (else the machine type).
+        cpu_model: The CPU's model name (:func:`cpu_model`).
+        platform: The operating system and its release (``platform.platform()``).
+    """
+
+    cpu_count: int | None
+    processor: str
+    cpu_model: str
+    platform: str
+
+    def record(self) -> dict[str, Any]:
+        """Return the record results carry: ``cpu_count``, ``processor`` and ``platform``."""
+        return {"cpu_count": self.cpu_count, "processor": self.processor, "platform": self.platform}
+
+
+def machine() -> Machine:
+    """Return the machine this process runs on."""
+    return Machine(
+        cpu_count=os.cpu_count(),
+        processor=platform.processor() or platform.machine(),
+        cpu_model=cpu_model(),
+        platform=platform.platform(),
+    )

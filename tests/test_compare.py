@@ -216,10 +216,26 @@ def test_the_default_matrix_is_the_issues(tmp_path):
 
 
 def test_compare_plan_errors_name_what_is_accepted():
-    with pytest.raises(ConfigError, match=r"unknown resolver variant 'lsq'; choose from pinv, qp"):
+    with pytest.raises(
+        ConfigError,
+        match=r"resolver variant = 'lsq' is not accepted; accepted: one of pinv, qp, qp-platform",
+    ):
         compare_plan(variants=("pinv", "lsq"))
-    with pytest.raises(ConfigError, match=r"path 'sine' is open and 33.2\d m long.*<= 32.7"):
+    with pytest.raises(
+        ConfigError,
+        match=r"distance = 40.0 is not accepted; accepted: a number <= 32.7\d \[m\] "
+        r"\(path 'sine' is open and 33.2\d m long\)",
+    ):
         compare_plan(paths=("sine",), distance=40.0)
-    with pytest.raises(ConfigError, match=r"unknown speed law 'fast'"):
+    with pytest.raises(
+        ConfigError, match=r"speed law = 'fast' is not accepted; accepted: one of constant, roc"
+    ):
         compare_plan(speed_laws=("fast",))
+    with pytest.raises(
+        ConfigError,
+        match=r"resolver variants = \('qp', 'qp'\) is not accepted; accepted: each resolver",
+    ):
+        compare_plan(variants=("qp", "qp"))
+    with pytest.raises(ConfigError, match=r"paths = \(\) is not accepted; accepted: one or more"):
+        compare_plan(paths=())
     assert Path(__file__).name == "test_compare.py"

@@ -133,7 +133,10 @@ def test_random_samples_are_seeded_and_crossed_with_the_grid(tmp_path):
 def test_spec_errors_name_the_key_and_what_is_accepted(tmp_path):
     cases = [
         ("[grid]\nkk = [1.0]\n", "[grid] unknown scenario key 'kk'; accepted keys: robot, path"),
-        ("[grid]\nk = 1.0\n", "[grid] k = 1.0; accepted: a non-empty list of values of k"),
+        (
+            "[grid]\nk = 1.0\n",
+            "[grid] k = 1.0 is not accepted; accepted: a non-empty list of values of k",
+        ),
         ("[grid]\nk = [-1.0]\n", "[grid] k = -1.0 is not accepted; it must be >= 0"),
         (
             '[grid]\nweights = ["heavy"]\n',
@@ -141,13 +144,21 @@ def test_spec_errors_name_the_key_and_what_is_accepted(tmp_path):
         ),
         (
             "[random]\nk = { normal = [0, 1] }\n",
-            "unknown distribution 'normal'; accepted: an inline",
+            "[random] k = {'normal': [0, 1]} is not accepted; accepted: an inline table with "
+            "one of uniform, loguniform, integers, choice",
         ),
         (
             "[sweep]\nsamples = 2\n[random]\nk = { uniform = [2, 1] }\n",
-            "k.uniform = [2, 1]; accepted: [low, high]",
+            "k.uniform = [2, 1] is not accepted; accepted: [low, high]",
         ),
-        ("[random]\nk = { uniform = [0, 1] }\n", "[sweep] samples = 0; with a [random] table"),
+        (
+            "[random]\nk = { uniform = [0, 1] }\n",
+            "[sweep] samples = 0 is not accepted; accepted: an integer >= 1 with a [random] table",
+        ),
+        (
+            "[sweep]\nsamples = -1\n[grid]\nk = [1.0]\n",
+            "[sweep] samples = -1 is not accepted; accepted: an integer >= 0",
+        ),
         ("[base]\nv_max = -1\n[grid]\nk = [1]\n", "[base] v_max = -1.0 is not accepted"),
         ('[base]\nplant = "kinematic"\n', "the spec varies nothing"),
         ("[sweeep]\n", "unknown table or key 'sweeep'"),

@@ -1,0 +1,211 @@
+"""The comparison matrix's cells: resolver variant × speed law × path, from a base scenario.
+
+:func:`compare_plan` builds the cells, each to the same distance along its path;
+the matrix owns the path, speed law, resolver, weights and limits of each cell,
+everything else (robot, v_max, k, T0, gains, plant options...) comes from the base.
+A resolver **variant** (:class:`Variant`) is a resolver with its weights and
+limits, looked up by name with :func:`variant`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+
+from ..checks import one_of, reject
+from ..errors import ConfigError
+from ..scenario import Scenario
+from .keys import cell_key
+
+__all__ = [
+    "DEFAULT_DISTANCE",
+    "MATRIX_LIMITS",
+    "OPEN_PATH_MARGIN",
+    "PATHS",
+    "QUICK_DISTANCE",
+    "QUICK_PATHS",
+    "REFERENCE_VARIANT",
+    "SPEED_LAWS",
+    "VARIANTS",
+    "VARIANT_NAMES",
+    "CompareCell",
+    "Variant",
+    "compare_plan",
+    "variant",
+]
+
+#: Bound families of every cell of the matrix.
+MATRIX_LIMITS = ("velocity", "position")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One resolver row of the matrix: a resolver with its weights and limits.
+
+    Attributes:
+        name: Short name (``pinv``, ``qp``, ``qp-platform``, ``qp-energy``).
+        label: What it is, for tables.
+        resolver: Scenario ``resolver``.
+        weights: Scenario ``weights``.
+        limits: Scenario ``limits`` (bound families).
+    """
+
+    name: str
+    label: str
+    resolver: str
+    weights: str
+    limits: tuple[str, ...] = MATRIX_LIMITS
+
+
+#: The resolver variants, the reference first.
+VARIANTS = (
+    Variant("pinv", "pseudo-inverse, eq. (11)", "pinv", "identity"),
+    Variant("qp", "QP mirror", "qp", "identity"),
+    Variant("qp-platform", "QP, platform-weighted", "qp", "platform"),
+    Variant("qp-energy", "QP, energy-weighted", "qp", "energy"),
+)
+
+#: Names of the variants.
+VARIANT_NAMES = tuple(v.name for v in VARIANTS)
+
+#: The variant every saving is measured against.
+REFERENCE_VARIANT = "pinv"
+
+#: Speed laws of the matrix.
+SPEED_LAWS = ("constant", "roc")
+
+#: Paths of the matrix.
+PATHS = ("ellipse", "flower", "chair", "sine")
+
+#: Paths of the quick subset.
+QUICK_PATHS = ("ellipse", "sine")
+
+#: Distance every cell runs along its path [m] (the open sine path is 33.25 m long).
+DEFAULT_DISTANCE = 30.0
+
+#: Distance of the quick subset [m].
+QUICK_DISTANCE = 4.0
+
+#: Distance an open path must extend past the target, so the run stops on distance [m].
+OPEN_PATH_MARGIN = 0.5
+
+
+@dataclass(frozen=True)
+class CompareCell:
+    """One cell of the matrix.
+
+    Attributes:
+        id: ``<path>-<speed law>-<variant>``; also the Run's folder name.
+        path: Path preset (or file).
+        speed_law: Speed law.
+        variant: Variant name.
+        scenario: The full scenario.
+    """
+
+    id: str
+    path: str
+    speed_law: str
+    variant: str
+    scenario: Scenario
+
+    @property
+    def key(self) -> str:
+        """The scenario's stable hash (:func:`mmqp.experiments.keys.cell_key`)."""
+        return cell_key(self.scenario)
+
+
+def variant(name: str) -> Variant:
+    """Return the resolver variant called ``name``.
+
+    Raises:
+        ConfigError: No variant has that name (the message lists the variants).
+    """
+    for candidate in VARIANTS:
+        if candidate.name == name:
+            return candidate
+    raise reject("resolver variant", name, one_of(VARIANT_NAMES), error=ConfigError)
+
+
+def _choose(kind: str, names: Sequence[str], accepted: Sequence[str] | None) -> tuple[str, ...]:
+    """Return ``names`` as a tuple if it is not empty, names each once and is accepted."""
+    names = tuple(names)
+    if not names:
+        what = f"one or more of {', '.join(accepted)}" if accepted else f"one or more {kind}s"
+        raise reject(f"{kind}s", names, what, error=ConfigError)
+    if accepted is not None:
+        for name in names:
+            if name not in accepted:
+                raise reject(kind, name, one_of(accepted), error=ConfigError)
+    if len(set(names)) != len(names):
+        raise reject(f"{kind}s", names, f"each {kind} once", error=ConfigError)
+    return names
+
+
+def _check_distance(paths: Sequence[str], distance: float) -> None:
+    """Refuse a distance longer than an open path (less its margin)."""
+    from ..sim import load_path
+
+    for path in paths:
+        loaded = load_path(path)
+        longest = loaded.length - OPEN_PATH_MARGIN
+        if not loaded.closed and distance > longest:
+            raise reject(
+                "distance",
+                distance,
+                f"a number <= {longest:.2f} [m] (path {path!r} is open and "
+                f"{loaded.length:.2f} m long), or leave the path out",
+                error=ConfigError,
+            )
+
+
+def compare_plan(
+    base: Scenario | None = None,
+    *,
+    paths: Sequence[str] | None = None,
+    speed_laws: Sequence[str] = SPEED_LAWS,
+    variants: Sequence[str] = VARIANT_NAMES,
+    distance: float | None = None,
+    quick: bool = False,
+) -> tuple[CompareCell, ...]:
+    """Return the cells of the matrix (paths outermost, then speed laws, then variants).
+
+    Args:
+        base: Scenario every cell starts from (default: the embedded defaults).
+        paths: Path presets or files (default :data:`PATHS`, or :data:`QUICK_PATHS`).
+        speed_laws: Speed laws.
+        variants: Variant names (:data:`VARIANT_NAMES`).
+        distance: Distance of every cell [m] (default :data:`DEFAULT_DISTANCE`, or
+            :data:`QUICK_DISTANCE` with ``quick``).
+        quick: The compact subset.
+
+    Raises:
+        ConfigError: An unknown name, or an open path shorter than the distance.
+    """
+    from ..speed import SPEED_LAW_NAMES
+
+    base = base if base is not None else Scenario()
+    paths = _choose("path", paths if paths is not None else (QUICK_PATHS if quick else PATHS), None)
+    speed_laws = _choose("speed law", speed_laws, SPEED_LAW_NAMES)
+    chosen = [variant(v) for v in variants]
+    _choose("resolver variant", variants, None)
+    if distance is None:
+        distance = QUICK_DISTANCE if quick else DEFAULT_DISTANCE
+    _check_distance(paths, distance)
+    cells = []
+    for path in paths:
+        name = FilePath(path).stem if os.sep in path or "." in path else path
+        for law in speed_laws:
+            for v in chosen:
+                scenario = base.replace(
+                    path=path,
+                    speed_law=law,
+                    resolver=v.resolver,
+                    weights=v.weights,
+                    limits=v.limits,
+                    distance=float(distance),
+                    duration=None,
+                )
+                cells.append(CompareCell(f"{name}-{law}-{v.name}", path, law, v.name, scenario))
+    return tuple(cells)
