@@ -29,17 +29,13 @@ from __future__ import annotations
 import argparse
 import csv
 import datetime as dt
-import io
 import json
 import os
-import platform
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
-
-from mmqp.benchmarks.common import cpu_model
 
 from mmqp.experiments.sweep import (
     TIMING_COLUMNS,
@@ -47,9 +43,10 @@ from mmqp.experiments.sweep import (
     load_sweep_spec,
     run_cell,
     run_sweep,
-    versions,
 )
+from mmqp.experiments.tabular import csv_text
 from mmqp.io import atomic_write
+from mmqp.provenance import machine, versions
 from mmqp.scenario import Scenario
 
 #: The brief's target for 2 workers against 1.
@@ -130,50 +127,78 @@ def time_sweep(spec: SweepSpec, workers: int, scratch: Path, label: str) -> dict
     }
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark (``--help`` for the flags); return the exit code."""
+#: Columns of bench_sweep.csv.
+CSV_FIELDS = ("round", "workers", "cells", "wall_s", "startup_s", "cell_mean_s", "cell_sum_s")
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """Return the flags (``--help`` lists them)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="8 short cells, one round")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder")
     parser.add_argument("--repeats", type=int, default=None, help="rounds (default 2; quick 1)")
     parser.add_argument("--distance", type=float, default=None, help="metres per cell")
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def run_rounds(spec: SweepSpec, repeats: int, scratch: Path) -> tuple[list[dict], bool]:
+    """Time every worker count ``repeats`` times, alternating the order; return the samples.
+
+    Returns:
+        The samples, and whether every run gave the same table (timing columns aside).
+    """
+    samples: list[dict] = []
+    tables = {}
+    for round_ in range(repeats):
+        order = WORKER_COUNTS if round_ % 2 == 0 else WORKER_COUNTS[::-1]
+        for workers in order:
+            label = f"r{round_}-w{workers}"
+            sample = time_sweep(spec, workers, scratch, label)
+            tables[label] = table(sample.pop("folder"))
+            sample["round"] = round_
+            samples.append(sample)
+            print(
+                f"round {round_} workers {workers}: {sample['wall_s']:.2f} s "
+                f"({sample['cells']} cells, {sample['cell_mean_s']:.2f} s a cell)",
+                file=sys.stderr,
+            )
+    first = next(iter(tables.values()))
+    return samples, all(t == first for t in tables.values())
+
+
+def write_files(out: Path, result: dict, samples: list[dict], median: dict[int, float]) -> None:
+    """Write bench_sweep.json (the result) and bench_sweep.csv (the samples, the medians)."""
+    rows = [[sample.get(f) for f in CSV_FIELDS] for sample in samples]
+    rows += [["median", n, None, median[n]] + [None] * 3 for n in WORKER_COUNTS]
+    with atomic_write(out / "bench_sweep.json") as f:
+        f.write(json.dumps(result, indent=2, allow_nan=False) + "\n")
+    with atomic_write(out / "bench_sweep.csv") as f:
+        f.write(csv_text(CSV_FIELDS, rows))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark (``--help`` for the flags); return the exit code."""
+    args = parse_args(argv)
     repeats = args.repeats or (1 if args.quick else 2)
     distance = args.distance or (1.0 if args.quick else 3.0)
     load_before = os.getloadavg()
     started = time.perf_counter()
-    samples: list[dict] = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
-        scratch = Path(tmp)
-        spec = make_spec(scratch, args.quick, distance)
-        tables = {}
-        for round_ in range(repeats):
-            order = WORKER_COUNTS if round_ % 2 == 0 else WORKER_COUNTS[::-1]
-            for workers in order:
-                label = f"r{round_}-w{workers}"
-                sample = time_sweep(spec, workers, scratch, label)
-                tables[label] = table(sample.pop("folder"))
-                sample["round"] = round_
-                samples.append(sample)
-                print(
-                    f"round {round_} workers {workers}: {sample['wall_s']:.2f} s "
-                    f"({sample['cells']} cells, {sample['cell_mean_s']:.2f} s a cell)",
-                    file=sys.stderr,
-                )
-        first = next(iter(tables.values()))
-        same = all(t == first for t in tables.values())
+        spec = make_spec(Path(tmp), args.quick, distance)
+        samples, same = run_rounds(spec, repeats, Path(tmp))
     median = {
         n: statistics.median(s["wall_s"] for s in samples if s["workers"] == n)
         for n in WORKER_COUNTS
     }
     speedup = median[1] / median[2]
+    host = machine()
     result = {
         "benchmark": "bench_sweep",
         "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         "quick": args.quick,
-        "cpu": cpu_model(),
-        "cpus": os.cpu_count(),
-        "platform": platform.platform(),
+        "cpu": host.cpu_model,
+        "cpus": host.cpu_count,
+        "platform": host.platform,
         "load_average_before": list(load_before),
         "load_average_after": list(os.getloadavg()),
         "versions": versions(),
@@ -192,17 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         "tables_identical": same,
         "wall_time_s": time.perf_counter() - started,
     }
-    buf = io.StringIO()
-    fields = ["round", "workers", "cells", "wall_s", "startup_s", "cell_mean_s", "cell_sum_s"]
-    writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(samples)
-    writer.writerow({"round": "median", "workers": 1, "wall_s": median[1]})
-    writer.writerow({"round": "median", "workers": 2, "wall_s": median[2]})
-    with atomic_write(args.out / "bench_sweep.json") as f:
-        f.write(json.dumps(result, indent=2, allow_nan=False) + "\n")
-    with atomic_write(args.out / "bench_sweep.csv") as f:
-        f.write(buf.getvalue())
+    write_files(args.out, result, samples, median)
     print(
         f"bench_sweep: {result['settings']['cells']} cells on {result['cpu']} "
         f"({result['cpus']} CPUs), load {load_before[0]:.2f} before"

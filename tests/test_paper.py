@@ -224,13 +224,19 @@ def test_plan_scales_distances_and_rejects_bad_input():
     assert {p.scenario.distance for p in full if p.table == "table1"} == {100.0}
     assert {p.scenario.distance for p in full if p.table == "experiment2"} == {70.0}
     assert paper_plan((3, 1))[0].run_id == "table1/without_roc"
-    with pytest.raises(ConfigError, match=r"experiment 4 .* choose one or more of 1, 2, 3"):
+    with pytest.raises(
+        ConfigError, match=r"experiment = 4 is not accepted; accepted: one or more of 1, 2, 3"
+    ):
         paper_plan((4,))
-    with pytest.raises(ConfigError, match=r"choose one or more"):
+    with pytest.raises(
+        ConfigError, match=r"experiments = \(\) is not accepted; accepted: one or more of 1"
+    ):
         paper_plan(())
-    with pytest.raises(ConfigError, match=r"scale = 0 .* \(0, 1\]"):
+    with pytest.raises(
+        ConfigError, match=r"scale = 0 is not accepted; accepted: a number in \(0, 1\]"
+    ):
         paper_plan(scale=0)
-    with pytest.raises(ConfigError, match=r"scale = 2"):
+    with pytest.raises(ConfigError, match=r"scale = 2 is not accepted; accepted: a number in"):
         paper_plan(scale=2)
 
 
@@ -263,9 +269,11 @@ def test_saving_definitions():
     assert math.floor(saving(493.273, 450.021) * 100) / 100 == PAPER_TABLE1_SAVING
     assert table2_saving(3976.05, 4245.36) == pytest.approx(-6.34, abs=0.005)
     assert table2_saving(1.0, 1.0) == 0.0
-    with pytest.raises(ConfigError, match="must be > 0"):
+    with pytest.raises(
+        ConfigError, match=r"e_without = 0.0 is not accepted; accepted: a number > 0"
+    ):
         saving(0.0, 1.0)
-    with pytest.raises(ConfigError, match="must be > 0"):
+    with pytest.raises(ConfigError, match=r"e_i = 0.0 is not accepted; accepted: a number > 0"):
         table2_saving(1.0, 0.0)
 
 
@@ -375,17 +383,23 @@ def test_bad_flags_give_clear_errors(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["paper", "--experiments", "4"])
     assert e.value.code == 2
-    assert "unknown experiment '4'; choose from 1, 2, 3" in capsys.readouterr().err
+    assert (
+        "experiment = '4' is not accepted; accepted: one or more of 1, 2, 3"
+        in capsys.readouterr().err
+    )
     with pytest.raises(SystemExit):
         main(["paper", "--experiments", "one"])
-    assert "unknown experiment 'one'" in capsys.readouterr().err
+    assert "experiment = 'one' is not accepted" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["paper", "--quick", "--bogus"])
     assert "unrecognized arguments: --bogus" in capsys.readouterr().err
     file = tmp_path / "a_file"
     file.write_text("x")
     assert main(["paper", "--quick", "--out", str(file), "--no-progress"]) == 2
-    assert "is a file; give a folder" in capsys.readouterr().err
+    assert (
+        f"--out = {str(file)!r} is not accepted; accepted: a folder, not a file"
+        in capsys.readouterr().err
+    )
 
 
 def test_help_reads_well(capsys):

@@ -6,8 +6,12 @@ import argparse
 import time
 from pathlib import Path as FilePath
 
-from ..errors import MmqpError
+from ..checks import reject
+from ..errors import ConfigError, MmqpError
 from ._shared import EXIT_OK
+
+#: What ``--experiments`` accepts.
+EXPERIMENTS_ACCEPTED = "one or more of 1, 2, 3, comma-separated (e.g. 1,3)"
 
 
 def _experiment_list(text: str) -> tuple[int, ...]:
@@ -16,15 +20,11 @@ def _experiment_list(text: str) -> tuple[int, ...]:
 
     items = [item.strip() for item in text.split(",") if item.strip()]
     if not items:
-        raise argparse.ArgumentTypeError(
-            f"no experiment in {text!r}; give one or more of 1, 2, 3, comma-separated (e.g. 1,3)"
-        )
+        raise argparse.ArgumentTypeError(str(reject("experiments", text, EXPERIMENTS_ACCEPTED)))
     chosen = []
     for item in items:
         if not item.isdigit() or int(item) not in EXPERIMENTS:
-            raise argparse.ArgumentTypeError(
-                f"unknown experiment {item!r}; choose from 1, 2, 3, comma-separated (e.g. 1,3)"
-            )
+            raise argparse.ArgumentTypeError(str(reject("experiment", item, EXPERIMENTS_ACCEPTED)))
         chosen.append(int(item))
     return tuple(sorted(set(chosen)))
 
@@ -103,7 +103,9 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     plan = paper_plan(args.experiments, scale)
     out = args.out or FilePath("runs") / time.strftime("paper-%Y%m%d-%H%M%S")
     if out.exists() and not out.is_dir():
-        raise MmqpError(f"--out {str(out)!r} is a file; give a folder (it is created if needed)")
+        raise reject(
+            "--out", str(out), "a folder, not a file (it is created if needed)", error=ConfigError
+        )
     if args.figures and importlib.util.find_spec("matplotlib") is None:
         raise MmqpError(
             "drawing the figures needs matplotlib; install it with `pip install mmqp[plot]` "

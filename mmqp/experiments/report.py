@@ -16,13 +16,12 @@ scenario of every row, the notes, the energy breakdowns and the package versions
 Every file is written atomically (:func:`mmqp.io.atomic_write`).
 
 :func:`format_table` renders one experiment as aligned text for a terminal, our
-value beside the paper's for every configuration.
+value beside the paper's for every configuration. The explanation of the energy
+differences is :mod:`~mmqp.experiments.paper_explain`'s.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import logging
 import os
@@ -32,16 +31,10 @@ from pathlib import Path as FilePath
 from types import MappingProxyType
 from typing import Any
 
-from ..energy import ENERGY_TERMS
 from ..io import atomic_write, save_run, write_json
-from ..run import Run
-from .paper import (
-    QUICK_SCALE,
-    TIME_TERMS,
-    ExperimentResult,
-    PaperResults,
-    term_differences,
-)
+from .paper import QUICK_SCALE, ExperimentResult, PaperResults
+from .paper_explain import PHYSICS, currents_note, explain, standby_power, verdicts
+from .tabular import ALIGN_CENTRE, ALIGN_LEFT, format_row, markdown_table, write_csv
 
 __all__ = [
     "DERIVED_MARK",
@@ -92,36 +85,8 @@ FIGURE_KINDS = MappingProxyType(
 #: Column gap of the terminal tables [characters].
 GAP = 2
 
-#: Relative difference of durations below which the explanation calls two runs
-#: equally long.
-SAME_DURATION = 0.01
-
 #: Widest line :func:`format_table` aims for [characters].
 MAX_WIDTH = 110
-
-#: The comparisons the explanation makes: (proposed, compared-with) configuration keys.
-_PAIRS = MappingProxyType(
-    {
-        "table1": (("with_roc", "without_roc"),),
-        "experiment2": (("with_roc", "without_roc"),),
-        "table2": (("iv", "i"), ("iv", "ii"), ("iv", "iii")),
-    }
-)
-
-#: The energy terms, with a phrase saying what they are (the explanation's legend).
-_TERM_WORDS = MappingProxyType(
-    {
-        "copper": "copper loss R·i² (holding torque against gravity and acceleration currents)",
-        "mechanical": "mechanical work delivered at the joints and wheels",
-        "viscous_friction": "viscous gear and chain friction b·ω² (grows with speed)",
-        "coulomb_friction": "Coulomb friction (per radian turned, not per second)",
-        "rotor_kinetic": "rotor kinetic energy",
-        "gearbox": "the gearbox term (k_e/k_t − 1)·τ_m·ω",
-        "standby": "servo standby current",
-        "drive_loss": "drive losses (1/η_d − 1)·p, braking not regenerated",
-        "electronics": "on-board computer and electronics",
-    }
-)
 
 
 # --------------------------------------------------------------------------- tables
@@ -147,6 +112,22 @@ def _legend(row: Mapping[str, Any]) -> str:
     return label if label.startswith(short) else f"{short} = {label}"
 
 
+def _pair_widths(
+    body: Sequence[tuple[str, Sequence[tuple[str, str]]]], names: Sequence[str]
+) -> list[tuple[int, int]]:
+    """Widths of each configuration's (mmqp, paper) columns, widened to fit its name."""
+    widths = []
+    for c, name in enumerate(names):
+        w0 = max(len("mmqp"), *(len(cells[c][0]) for _, cells in body))
+        w1 = max(len("paper"), *(len(cells[c][1]) for _, cells in body))
+        extra = len(name) - (w0 + GAP + w1)
+        if extra > 0:
+            w0 += extra - extra // 2
+            w1 += extra // 2
+        widths.append((w0, w1))
+    return widths
+
+
 def format_table(result: ExperimentResult, max_width: int = MAX_WIDTH) -> str:
     """Return one experiment's table as aligned text: ours beside the paper's per configuration.
 
@@ -168,22 +149,9 @@ def format_table(result: ExperimentResult, max_width: int = MAX_WIDTH) -> str:
         for q in result.quantities
     ]
     label_width = max(len("quantity"), *(len(label) for label, _ in body))
-
-    def layout(names: Sequence[str]) -> tuple[list[tuple[int, int]], int]:
-        widths = []
-        for c, name in enumerate(names):
-            w0 = max(len("mmqp"), *(len(cells[c][0]) for _, cells in body))
-            w1 = max(len("paper"), *(len(cells[c][1]) for _, cells in body))
-            extra = len(name) - (w0 + GAP + w1)
-            if extra > 0:
-                w0 += extra - extra // 2
-                w1 += extra // 2
-            widths.append((w0, w1))
-        total = label_width + sum(2 * GAP + w0 + GAP + w1 for w0, w1 in widths)
-        return widths, total
-
     names = [str(row["configuration"]) for row, _ in pairs]
-    widths, total = layout(names)
+    widths = _pair_widths(body, names)
+    total = label_width + sum(2 * GAP + w0 + GAP + w1 for w0, w1 in widths)
     legend = []
     if total > max_width:
         legend = textwrap.wrap(
@@ -192,20 +160,21 @@ def format_table(result: ExperimentResult, max_width: int = MAX_WIDTH) -> str:
             subsequent_indent="  ",
         )
         names = [_short(row) for row, _ in pairs]
-        widths, total = layout(names)
-    sep = " " * (2 * GAP)
-    inner = " " * GAP
+        widths = _pair_widths(body, names)
+        total = label_width + sum(2 * GAP + w0 + GAP + w1 for w0, w1 in widths)
+    columns = [label_width, *(w for pair in widths for w in pair)]
+    gaps = [2 * GAP, GAP] * len(pairs)
 
-    def line(label: str, cells: Sequence[tuple[str, str]], align: str = "r") -> str:
-        parts = [label.ljust(label_width)]
-        for (a, b), (w0, w1) in zip(cells, widths, strict=True):
-            parts.append(a.rjust(w0) + inner + b.rjust(w1))
-        return sep.join(parts).rstrip()
+    def line(label: str, cells: Sequence[tuple[str, str]]) -> str:
+        return format_row([label, *(c for pair in cells for c in pair)], columns, gaps=gaps)
 
-    header = [" " * label_width]
-    for name, (w0, w1) in zip(names, widths, strict=True):
-        header.append(name.center(w0 + GAP + w1))
-    lines = [result.title, "=" * len(result.title), sep.join(header).rstrip()]
+    header = format_row(
+        ["", *names],
+        [label_width, *(w0 + GAP + w1 for w0, w1 in widths)],
+        gaps=2 * GAP,
+        align=ALIGN_LEFT + ALIGN_CENTRE * len(names),
+    )
+    lines = [result.title, "=" * len(result.title), header]
     lines.append(line("quantity", [("mmqp", "paper")] * len(pairs)))
     lines.append("-" * total)
     lines += [line(label, cells) for label, cells in body]
@@ -220,16 +189,13 @@ def format_markdown_table(result: ExperimentResult) -> str:
     head = ["quantity"]
     for row in result.rows:
         head += [f"{row['configuration']}: mmqp", "paper"]
-    lines = [
-        "| " + " | ".join(head) + " |",
-        "|" + "|".join(["---"] + ["---:"] * (len(head) - 1)) + "|",
-    ]
+    body = []
     for q in result.quantities:
         cells = [q.label]
         for row, paper in zip(result.rows, result.paper, strict=True):
             cells += [_value(result, row, q.key, False), _value(result, paper, q.key, True)]
-        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
-    return "\n".join(lines)
+        body.append(cells)
+    return markdown_table(head, body)
 
 
 def table_records(result: ExperimentResult) -> list[dict[str, Any]]:
@@ -257,13 +223,8 @@ def table_records(result: ExperimentResult) -> list[dict[str, Any]]:
 
 
 def _write_csv(path: FilePath, records: Sequence[Mapping[str, Any]]) -> None:
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(records[0]), lineterminator="\n")
-    writer.writeheader()
-    for rec in records:
-        writer.writerow({k: "" if v is None else v for k, v in rec.items()})
-    with atomic_write(path) as f:
-        f.write(buffer.getvalue())
+    header = list(records[0])
+    write_csv(path, header, ([rec.get(k) for k in header] for rec in records))
 
 
 def _json_document(result: ExperimentResult, results: PaperResults) -> dict[str, Any]:
@@ -308,271 +269,6 @@ def _figures(result: ExperimentResult, folder: FilePath) -> list[FilePath]:
     return out
 
 
-# --------------------------------------------------------------------------- explanation
-
-
-def _run(result: ExperimentResult, key: str) -> Run:
-    return result.runs[f"{result.name}/{key}"]
-
-
-def _row(result: ExperimentResult, key: str) -> Mapping[str, Any]:
-    return next(r for r in result.rows if r["key"] == key)
-
-
-def _pct(part: float, whole: float) -> str:
-    return f"{100.0 * part / whole:+.1f} %" if whole else "-"
-
-
-def _terms_table(result: ExperimentResult) -> str:
-    keys = [row["key"] for row in result.rows]
-    runs = [_run(result, k) for k in keys]
-    pairs = _PAIRS[result.name]
-    head = ["term [J]", *[_row(result, k)["configuration"] for k in keys]]
-    head += [f"Δ {a} − {b}" for a, b in pairs]
-    lines = [
-        "| " + " | ".join(head) + " |",
-        "|" + "|".join(["---"] + ["---:"] * (len(head) - 1)) + "|",
-    ]
-    for term in (*ENERGY_TERMS, "total"):
-        cells = [term]
-        for run in runs:
-            e = run.summary.energy
-            cells.append(f"{e['energy'] if term == 'total' else e['by_term'][term]:.0f}")
-        for a, b in pairs:
-            ea, eb = _run(result, a).summary.energy, _run(result, b).summary.energy
-            if term == "total":
-                d = ea["energy"] - eb["energy"]
-            else:
-                d = ea["by_term"][term] - eb["by_term"][term]
-            cells.append(f"{d:+.0f}")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def _actuators_table(result: ExperimentResult) -> str:
-    keys = [row["key"] for row in result.rows]
-    runs = [_run(result, k) for k in keys]
-    names = list(runs[0].meta["actuators"])
-    arm = set(runs[0].meta["arm_joints"])
-    platform = [n for n in names if n not in arm]
-    head = ["actuator [J]", *[_row(result, k)["configuration"] for k in keys]]
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] + ["---:"] * len(keys)) + "|"]
-    for name in names:
-        lines.append(
-            "| "
-            + " | ".join([name, *[f"{r.summary.energy['by_actuator'][name]:.0f}" for r in runs]])
-            + " |"
-        )
-    groups = (
-        (f"platform ({' + '.join(platform)})", platform),
-        ("arm (joints)", [n for n in names if n in arm]),
-    )
-    for label, members in groups:
-        cells = [f"**{label}**"]
-        for r in runs:
-            part = sum(r.summary.energy["by_actuator"][n] for n in members)
-            cells.append(f"{part:.0f} ({100 * part / r.summary.energy['energy']:.0f} %)")
-        lines.append("| " + " | ".join(cells) + " |")
-    lines.append(
-        "| electronics | "
-        + " | ".join(f"{r.summary.energy['by_term']['electronics']:.0f}" for r in runs)
-        + " |"
-    )
-    return "\n".join(lines)
-
-
-def _pair_sentence(result: ExperimentResult, a: str, b: str) -> str:
-    ra, rb = _run(result, a), _run(result, b)
-    ea, eb = ra.summary.energy, rb.summary.energy
-    la, lb = _row(result, a)["configuration"], _row(result, b)["configuration"]
-    diff = term_differences(ra, rb)
-    d_total = ea["energy"] - eb["energy"]
-    d_time = sum(diff[t]["difference"] for t in TIME_TERMS)
-    d_motion = d_total - d_time
-    dt = ra.summary.duration - rb.summary.duration
-    motion = sorted(
-        (t for t in diff if t not in TIME_TERMS),
-        key=lambda t: abs(diff[t]["difference"]),
-        reverse=True,
-    )[:3]
-    more = "more" if d_total > 0 else "less"
-    led = ", ".join(f"{t} {diff[t]['difference']:+.0f} J" for t in motion)
-    return (
-        f"**{la}** draws {abs(d_total):.0f} J {more} than **{lb}** "
-        f"({_pct(d_total, eb['energy'])}) over the same progress. It runs "
-        + (
-            f"about as long ({ra.summary.duration:.1f} s against {rb.summary.duration:.1f} s)"
-            if abs(dt) <= SAME_DURATION * rb.summary.duration
-            else f"{abs(dt):.1f} s {'longer' if dt > 0 else 'shorter'} "
-            f"({ra.summary.duration:.1f} s against {rb.summary.duration:.1f} s)"
-        )
-        + ", so the "
-        f"time-proportional terms (standby + electronics, "
-        f"{_row(result, a)['time_power_W']:.1f} W whatever the motion) change by "
-        f"{d_time:+.0f} J; the motion-dependent terms change by {d_motion:+.0f} J, led by "
-        f"{led}."
-    )
-
-
-def explain(result: ExperimentResult) -> str:
-    """Return the Markdown explanation of one experiment's energy differences.
-
-    It gives the energy by term and by actuator of every configuration, then for
-    each comparison (the proposed configuration against another) how much of the
-    difference is time-proportional (standby, electronics) and which motion terms
-    lead the rest.
-    """
-    parts = [
-        _terms_table(result),
-        "",
-        "Terms: " + "; ".join(f"{term}: {words}" for term, words in _TERM_WORDS.items()) + ".",
-        "",
-        _actuators_table(result),
-        "",
-        *[f"- {_pair_sentence(result, a, b)}" for a, b in _PAIRS[result.name]],
-    ]
-    return "\n".join(parts)
-
-
-def _save_phrase(percent: float) -> str:
-    """``saves 3.10 %`` or ``spends 3.10 % more`` for a saving in percent."""
-    return f"saves {percent:.2f} %" if percent > 0 else f"spends {-percent:.2f} % more"
-
-
-def _verdict_table1(result: ExperimentResult) -> str:
-    ours, paper = result.rows, result.paper
-    saved = ours[1]["saving_percent"]
-    printed = paper[1]["saving_percent"]
-    agree = "agrees" if (saved > 0) == (printed > 0) else "does not agree"
-    return (
-        f"**Table 1.** The paper saves {printed:.2f} % with ROC; our model "
-        f"{_save_phrase(saved)} ({_save_phrase(ours[1]['servo_saving_percent'])} on the "
-        "servos alone), so it "
-        f"{agree} in sign. Both slow down: ROC takes "
-        f"{ours[1]['time_s'] / ours[0]['time_s']:.2f}× the time here and "
-        f"{paper[1]['time_s'] / paper[0]['time_s']:.2f}× in the paper. The paper's mean "
-        f"power falls from {paper[0]['mean_power_W']:.1f} W to {paper[1]['mean_power_W']:.1f} W; "
-        f"ours from {ours[0]['mean_power_W']:.1f} W to {ours[1]['mean_power_W']:.1f} W, with "
-        f"a floor of {ours[1]['time_power_W']:.1f} W (standby + electronics) that the slower "
-        "run pays for longer."
-    )
-
-
-def _verdict_experiment2(result: ExperimentResult) -> str:
-    ours, (p0, p1) = result.rows, result.paper
-    saved = ours[1]["saving_percent"]
-    by_total = 100 * (p0["energy_J"] - p1["energy_J"]) / p0["energy_J"]
-    e0, e1 = p0["energy_per_metre_J_per_m"], p1["energy_per_metre_J_per_m"]
-    faster = ours[1]["time_s"] < ours[0]["time_s"]
-    return (
-        f"**Experiment 2.** ROC at {p1['v_max_m_per_s']} m/s against "
-        f"{p0['v_max_m_per_s']} m/s without: our model {_save_phrase(saved)} "
-        f"({ours[0]['energy_per_metre_J_per_m']:.0f} → "
-        f"{ours[1]['energy_per_metre_J_per_m']:.0f} J/m); the paper's totals say "
-        f"{by_total:.1f} % and its per-metre figures {100 * (e0 - e1) / e0:.1f} %. The ROC run "
-        f"is the {'faster' if faster else 'slower'} one here ({ours[1]['time_s']:.0f} s "
-        f"against {ours[0]['time_s']:.0f} s), so it pays the time-proportional terms for "
-        f"{'less' if faster else 'more'} time"
-        + (
-            ": the saving comes from the higher v_max more than from slowing in curves."
-            if faster and saved > 0
-            else "."
-        )
-    )
-
-
-def _verdict_table2(result: ExperimentResult) -> str:
-    rows = {r["key"]: r for r in result.rows}
-    best = min(result.rows, key=lambda r: r["energy_J"])
-    ref = rows["iv"]
-    ours = ", ".join(
-        f"{rows[k]['energy_saved_percent']:+.2f} % vs ({k})" for k in ("i", "ii", "iii")
-    )
-    printed = ", ".join(
-        f"{p['energy_saved_percent']:+.2f} % vs ({p['key']})" for p in result.paper[:3]
-    )
-    manip_const = _pct(rows["iii"]["energy_J"] - rows["i"]["energy_J"], rows["i"]["energy_J"])
-    manip_roc = _pct(ref["energy_J"] - rows["ii"]["energy_J"], rows["ii"]["energy_J"])
-    roc = _pct(rows["ii"]["energy_J"] - rows["i"]["energy_J"], rows["i"]["energy_J"])
-    return (
-        f"**Table 2.** The paper's reference (iv) draws the least energy "
-        f"({result.paper[3]['energy_J']:.0f} J). In our model the least is "
-        f"{best['configuration']} ({best['energy_J']:.0f} J) and (iv) draws "
-        f"{ref['energy_J']:.0f} J; the paper's 'Energy saved' (E_ref − E_i)/E_i is {ours} "
-        f"(paper: {printed}), positive where (iv) drew more. "
-        f"ROC alone changes the energy by {roc} (ii against i; "
-        f"{rows['ii']['time_s']:.1f} s against {rows['i']['time_s']:.1f} s); the "
-        f"manipulability term by {manip_const} without ROC and {manip_roc} with it. "
-        + _error_ranking(result)
-    )
-
-
-def _error_ranking(result: ExperimentResult) -> str:
-    """Say whether our accumulated errors rank the configurations as the paper's do."""
-
-    def order(rows: Sequence[Mapping[str, Any]]) -> list[str]:
-        return [r["key"] for r in sorted(rows, key=lambda r: -r["accumulated_error"])]
-
-    ours, paper = order(result.rows), order(result.paper)
-    shown = " > ".join(f"({k})" for k in paper)
-    if ours == paper:
-        return (
-            f"The accumulated error ranks the configurations as the paper's does ({shown}), "
-            "though the paper gives no definition or unit to compare magnitudes."
-        )
-    return (
-        f"The accumulated error ranks the configurations "
-        f"{' > '.join(f'({k})' for k in ours)}; the paper's ranks them {shown}."
-    )
-
-
-def _verdicts(results: PaperResults) -> list[str]:
-    write = {
-        "table1": _verdict_table1,
-        "experiment2": _verdict_experiment2,
-        "table2": _verdict_table2,
-    }
-    return [f"- {write[result.name](result)}" for result in results.experiments]
-
-
-PHYSICS = """\
-With the skid-steer friction model the plant uses (Kozłowski & Pazderski 2004),
-turning friction per radian and rolling resistance per metre do not depend on speed.
-Slowing down in curves therefore saves energy per metre only through the
-speed-dependent losses: viscous gear and chain friction (b·ω², per metre ∝ speed),
-drive losses on larger motor power, and copper loss of acceleration currents. Against
-that, the servos' standby current and the on-board electronics cost energy per
-second, and so does holding the arm against gravity (copper loss of the holding
-torque): a slower run pays them for longer. Whether the ROC law saves energy is the
-balance of the two, and the model's numbers above are that balance as it comes out;
-nothing was tuned to match the paper (ERRATA, "What the physics says about the
-paper's claim"). The paper measured current with the servos' own readings (§5.1), which
-see neither the computer nor the control board; a meter that misses most of the
-time-proportional draw favours the slower ROC run."""
-
-
-def _currents_note(results: PaperResults) -> str:
-    """Say how far the current figures' 'total' (servos only) sits below the tables' current."""
-    for result in results.experiments:
-        for run in result.runs.values():
-            e = run.summary.energy
-            amps = e["by_term"]["electronics"] / e["duration"] / e["bus_voltage"]
-            return (
-                " The current figures plot each servo's bus current and their sum, without "
-                f"the electronics' {amps:.2f} A that the tables' currents include."
-            )
-    return ""
-
-
-def _standby_power(results: PaperResults) -> float | None:
-    """Mean standby power of the servos in the first run [W], or None without runs."""
-    for result in results.experiments:
-        for run in result.runs.values():
-            e = run.summary.energy
-            return e["by_term"]["standby"] / e["duration"]
-    return None
-
-
 def _report(results: PaperResults, figures: Mapping[str, list[FilePath]], out: FilePath) -> str:
     scale = results.scale
     mode = "the paper's distances" if scale == 1.0 else f"distances × {scale:g}"
@@ -596,7 +292,7 @@ def _report(results: PaperResults, figures: Mapping[str, list[FilePath]], out: F
         "paper's Table 1 column 'Energy consumed [J]' is a charge in A·s; its energy is "
         f"that charge × 29 V. Values marked {DERIVED_MARK} are derived from the paper's "
         "printed numbers. Mean current = charge / time; current peaks are the largest and "
-        "smallest tick-mean bus current (servos + electronics)." + _currents_note(results),
+        "smallest tick-mean bus current (servos + electronics)." + currents_note(results),
         "",
     ]
     for result in results.experiments:
@@ -616,9 +312,9 @@ def _report(results: PaperResults, figures: Mapping[str, list[FilePath]], out: F
             lines.append("")
         lines += [f"### What drives the differences ({result.name})", "", explain(result), ""]
     lines += ["## Where the model agrees with the paper, and where not", ""]
-    lines += _verdicts(results)
+    lines += verdicts(results)
     lines += ["", "Why:", "", PHYSICS, ""]
-    standby = _standby_power(results)
+    standby = standby_power(results)
     if standby is not None:
         lines += [
             f"Our eight servos' standby alone draws {standby:.1f} W "

@@ -3,6 +3,7 @@
 * :func:`text_table` and :func:`format_row`: columns padded to a common width,
   the first ``left`` columns aligned left and the others right, separated by
   ``gap`` spaces (or a gap per column boundary), trailing blanks removed;
+* :func:`markdown_table`: a Markdown table, the first column aligned left;
 * :func:`csv_text` and :func:`write_csv`: RFC 4180 text with newline line ends,
   each value by :func:`csv_value` (None empty, floats by repr so that they read
   back exactly, lists and tables as canonical JSON).
@@ -21,12 +22,16 @@ from ..io import atomic_write
 from .keys import canonical_json
 
 __all__ = [
+    "ALIGN_CENTRE",
+    "ALIGN_LEFT",
+    "ALIGN_RIGHT",
     "GAP",
     "RULE",
     "column_widths",
     "csv_text",
     "csv_value",
     "format_row",
+    "markdown_table",
     "text_table",
     "write_csv",
 ]
@@ -37,6 +42,9 @@ GAP = 2
 #: The character of a table's rules.
 RULE = "-"
 
+#: Alignments of :func:`format_row`'s ``align``: left, right, centred.
+ALIGN_LEFT, ALIGN_RIGHT, ALIGN_CENTRE = "l", "r", "c"
+
 
 def column_widths(rows: Sequence[Sequence[str]], minimum: Sequence[int] | None = None) -> list[int]:
     """Return the width of each column: its longest cell (at least ``minimum``'s entry)."""
@@ -46,8 +54,21 @@ def column_widths(rows: Sequence[Sequence[str]], minimum: Sequence[int] | None =
     return widths
 
 
+def _pad(cell: str, width: int, align: str) -> str:
+    if align == ALIGN_LEFT:
+        return cell.ljust(width)
+    if align == ALIGN_CENTRE:
+        return cell.center(width)
+    return cell.rjust(width)
+
+
 def format_row(
-    cells: Sequence[str], widths: Sequence[int], *, left: int = 1, gaps: int | Sequence[int] = GAP
+    cells: Sequence[str],
+    widths: Sequence[int],
+    *,
+    left: int = 1,
+    gaps: int | Sequence[int] = GAP,
+    align: str | None = None,
 ) -> str:
     """Return one line: each cell padded to its width, without trailing blanks.
 
@@ -57,11 +78,12 @@ def format_row(
         left: How many leading columns are aligned left (the others right).
         gaps: Spaces between columns: one count for all, or one per boundary
             (``len(cells) - 1`` counts).
+        align: One letter per column, ``l`` (left), ``r`` (right) or ``c`` (centred),
+            instead of ``left``.
     """
-    padded = [
-        c.ljust(w) if i < left else c.rjust(w)
-        for i, (c, w) in enumerate(zip(cells, widths, strict=True))
-    ]
+    if align is None:
+        align = ALIGN_LEFT * left + ALIGN_RIGHT * (len(cells) - left)
+    padded = [_pad(c, w, a) for c, w, a in zip(cells, widths, align, strict=True)]
     if isinstance(gaps, int):
         return (" " * gaps).join(padded).rstrip()
     parts = [padded[0]]
@@ -86,6 +108,20 @@ def text_table(
     if rule:
         lines.insert(1, (" " * gap).join(RULE * w for w in widths))
     return lines
+
+
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
+    """Return a Markdown table: the first column aligned left, the others right.
+
+    A ``|`` in a body cell is escaped with a backslash; the header is taken as it is.
+    """
+    lines = [
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join(["---"] + ["---:"] * (len(header) - 1)) + "|",
+    ]
+    for row in rows:
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in row) + " |")
+    return "\n".join(lines)
 
 
 def csv_value(value: Any) -> str:
