@@ -47,6 +47,8 @@ def test_quick_compare_writes_every_output_and_they_agree_with_the_runs(tmp_path
     assert report["format"] == "mmqp-compare" and report["wall_time_s"] > 0
     for package in ("mmqp", "pin", "numpy", "qpsolvers", "python"):
         assert report["versions"][package]
+    assert set(report["machine"]) == {"cpu_count", "processor", "platform"}
+    assert report["workers"] == "2 local processes"
     for name in PLOTS:
         assert (out / "plots" / name).read_bytes().startswith(PNG_SIGNATURE), name
     html = (out / "report.html").read_text()

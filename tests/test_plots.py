@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from mmqp.errors import MmqpError
-from mmqp.plots import plot_currents, plot_power, plot_top_view
+from mmqp.plots import figure_png, label_panel, plot_currents, plot_power, plot_top_view, pyplot
+from mmqp.report_html import PNG_SIGNATURE
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 
@@ -26,3 +27,15 @@ def test_unmetered_runs_are_refused_for_energy_plots(run, tmp_path):
         plot_power([("kinematic", run)], tmp_path / "p.png")
     with pytest.raises(MmqpError, match=r"has no 'bus_current' array"):
         plot_currents([("kinematic", run)], tmp_path / "c.png", names=["a"])
+
+
+def test_the_figure_helpers_draw_one_labelled_panel_to_png_bytes():
+    plt = pyplot()
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1], label="line")
+    label_panel(ax, title="t", title_size=9, xlabel="x", ylabel="y", legend={"fontsize": 7})
+    assert (ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) == ("t", "x", "y")
+    assert ax.get_legend() is not None
+    png = figure_png(fig)
+    assert png.startswith(PNG_SIGNATURE)
+    assert fig.number not in plt.get_fignums()  # the figure was closed

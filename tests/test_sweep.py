@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from mmqp.cli import main
-from mmqp.errors import ConfigError
+from mmqp.errors import ConfigError, UnreachablePathError
+from mmqp.experiments.runner import Task, run_cells
 from mmqp.experiments.sweep import (
     TIMING_COLUMNS,
     ResultsTable,
@@ -25,6 +26,7 @@ from mmqp.experiments.sweep import (
     sweep_report,
     write_sweep_report,
 )
+from mmqp.experiments.tabular import csv_text, format_row, markdown_table, text_table
 from mmqp.report_html import PNG_SIGNATURE
 from mmqp.scenario import Scenario
 
@@ -169,6 +171,82 @@ def test_spec_errors_name_the_key_and_what_is_accepted(tmp_path):
             load_sweep_spec(path).cells()
         assert expected in str(info.value), (text, str(info.value))
         assert str(path) in str(info.value)
+
+
+# ---------------------------------------------------------------- the runner
+
+
+def short_tasks(count, distance=0.5):
+    return [
+        Task(Scenario(plant="kinematic", path="circle", distance=distance, v_max=0.3 + 0.05 * i))
+        for i in range(count)
+    ]
+
+
+def test_runner_in_this_process_keeps_order_runs_and_reports_progress():
+    tasks = short_tasks(2)
+    started, progress = [], []
+    outcomes = list(
+        run_cells(
+            tasks,
+            workers=1,
+            keep_runs=True,
+            on_start=started.append,
+            on_distance=lambda i, s: progress.append((i, s)),
+        )
+    )
+    assert [o.index for o in outcomes] == started == [0, 1]
+    for outcome, task in zip(outcomes, tasks, strict=True):
+        assert outcome.row["key"] == cell_key(task.scenario)
+        assert outcome.row["status"] == "completed" and outcome.error is None
+        assert outcome.run.summary.to_dict() == outcome.row["summary"]
+    for index in (0, 1):
+        seen = [s for i, s in progress if i == index]
+        assert seen == sorted(seen) and seen[-1] == pytest.approx(0.5, abs=0.05)
+
+
+def test_runner_on_worker_processes_maps_each_outcome_to_its_task():
+    tasks = short_tasks(3)
+    outcomes = list(run_cells(tasks, workers=2, keep_runs=True))
+    assert sorted(o.index for o in outcomes) == [0, 1, 2]
+    for outcome in outcomes:
+        assert outcome.row["key"] == cell_key(tasks[outcome.index].scenario)
+        assert outcome.run is not None and outcome.run.summary.status == "completed"
+    assert all(o.run is None for o in run_cells(tasks[:2], workers=2))
+
+
+def test_runner_records_a_failed_cell_and_keeps_its_error_here(tmp_path):
+    high = np.column_stack([np.linspace(0, 5, 50), np.zeros(50), np.full(50, 3.0)])
+    np.savetxt(tmp_path / "high.csv", high, delimiter=",")
+    task = Task(
+        {**Scenario(plant="kinematic", distance=1.0).to_dict(), "path": str(tmp_path / "high.csv")}
+    )
+    (outcome,) = run_cells([task], workers=1)
+    assert outcome.row["status"] == "failed"
+    assert isinstance(outcome.error, UnreachablePathError)
+    assert outcome.row["error"].startswith("UnreachablePathError: ")
+
+
+def test_runner_rejects_a_worker_count_below_one():
+    with pytest.raises(
+        ConfigError, match=r"workers = 0 is not accepted; accepted: an integer >= 1"
+    ):
+        list(run_cells(short_tasks(1), workers=0))
+    assert list(run_cells([], workers=0)) == []  # nothing to run, nothing checked
+
+
+def test_text_table_markdown_and_csv_writers():
+    rows = [["name", "value"], ["a", "1.5"], ["longer", "10"]]
+    assert text_table(rows, rule=True) == [
+        "name    value",
+        "------  -----",
+        "a         1.5",
+        "longer     10",
+    ]
+    assert format_row(["x", "y", "z"], [2, 3, 1], gaps=[4, 1], align="lcr") == "x      y  z"
+    assert markdown_table(["k", "v"], [["a|b", "1"]]) == "| k | v |\n|---|---:|\n| a\\|b | 1 |"
+    text = csv_text(["a", "b", "c", "d"], [[None, 0.1, [1, 2], "x,y"]])
+    assert text == 'a,b,c,d\n,0.1,"[1,2]","x,y"\n'
 
 
 # ---------------------------------------------------------------- the table on disk
