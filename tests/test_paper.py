@@ -417,9 +417,19 @@ def test_help_reads_well(capsys):
 # --------------------------------------------------------------------------- the API
 
 
-@pytest.mark.parametrize(
-    "name", ["mmqp.experiments", "mmqp.experiments.paper", "mmqp.experiments.report"]
-)
+EXPERIMENT_MODULES = [
+    "mmqp.experiments", "mmqp.experiments.paper", "mmqp.experiments.report",
+    "mmqp.experiments.paper_data", "mmqp.experiments.paper_rows",
+    "mmqp.experiments.paper_explain", "mmqp.experiments.runner", "mmqp.experiments.keys",
+    "mmqp.experiments.tabular", "mmqp.experiments.compare", "mmqp.experiments.compare_plan",
+    "mmqp.experiments.compare_run", "mmqp.experiments.compare_figures",
+    "mmqp.experiments.compare_output", "mmqp.experiments.sweep", "mmqp.experiments.sweep_spec",
+    "mmqp.experiments.sweep_table", "mmqp.experiments.sweep_report", "mmqp.plots",
+    "mmqp.provenance", "mmqp.report_html",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", EXPERIMENT_MODULES)
 def test_public_names_resolve_and_all_is_sorted(name):
     module = importlib.import_module(name)
 
@@ -432,6 +442,9 @@ def test_public_names_resolve_and_all_is_sorted(name):
 
 
 def test_importing_the_experiments_pulls_in_no_matplotlib():
-    code = "import sys, mmqp.experiments; print('matplotlib' in sys.modules)"
+    code = (
+        "import sys, mmqp.experiments, mmqp.experiments.compare, mmqp.experiments.sweep;"
+        "print('matplotlib' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
