@@ -47,6 +47,8 @@ def test_quick_compare_writes_every_output_and_they_agree_with_the_runs(tmp_path
     assert report["format"] == "mmqp-compare" and report["wall_time_s"] > 0
     for package in ("mmqp", "pin", "numpy", "qpsolvers", "python"):
         assert report["versions"][package]
+    assert set(report["machine"]) == {"cpu_count", "processor", "platform"}
+    assert report["workers"] == "2 local processes"
     for name in PLOTS:
         assert (out / "plots" / name).read_bytes().startswith(PNG_SIGNATURE), name
     html = (out / "report.html").read_text()
@@ -216,10 +218,26 @@ def test_the_default_matrix_is_the_issues(tmp_path):
 
 
 def test_compare_plan_errors_name_what_is_accepted():
-    with pytest.raises(ConfigError, match=r"unknown resolver variant 'lsq'; choose from pinv, qp"):
+    with pytest.raises(
+        ConfigError,
+        match=r"resolver variant = 'lsq' is not accepted; accepted: one of pinv, qp, qp-platform",
+    ):
         compare_plan(variants=("pinv", "lsq"))
-    with pytest.raises(ConfigError, match=r"path 'sine' is open and 33.2\d m long.*<= 32.7"):
+    with pytest.raises(
+        ConfigError,
+        match=r"distance = 40.0 is not accepted; accepted: a number <= 32.7\d \[m\] "
+        r"\(path 'sine' is open and 33.2\d m long\)",
+    ):
         compare_plan(paths=("sine",), distance=40.0)
-    with pytest.raises(ConfigError, match=r"unknown speed law 'fast'"):
+    with pytest.raises(
+        ConfigError, match=r"speed law = 'fast' is not accepted; accepted: one of constant, roc"
+    ):
         compare_plan(speed_laws=("fast",))
+    with pytest.raises(
+        ConfigError,
+        match=r"resolver variants = \('qp', 'qp'\) is not accepted; accepted: each resolver",
+    ):
+        compare_plan(variants=("qp", "qp"))
+    with pytest.raises(ConfigError, match=r"paths = \(\) is not accepted; accepted: one or more"):
+        compare_plan(paths=())
     assert Path(__file__).name == "test_compare.py"

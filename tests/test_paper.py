@@ -224,13 +224,19 @@ def test_plan_scales_distances_and_rejects_bad_input():
     assert {p.scenario.distance for p in full if p.table == "table1"} == {100.0}
     assert {p.scenario.distance for p in full if p.table == "experiment2"} == {70.0}
     assert paper_plan((3, 1))[0].run_id == "table1/without_roc"
-    with pytest.raises(ConfigError, match=r"experiment 4 .* choose one or more of 1, 2, 3"):
+    with pytest.raises(
+        ConfigError, match=r"experiment = 4 is not accepted; accepted: one or more of 1, 2, 3"
+    ):
         paper_plan((4,))
-    with pytest.raises(ConfigError, match=r"choose one or more"):
+    with pytest.raises(
+        ConfigError, match=r"experiments = \(\) is not accepted; accepted: one or more of 1"
+    ):
         paper_plan(())
-    with pytest.raises(ConfigError, match=r"scale = 0 .* \(0, 1\]"):
+    with pytest.raises(
+        ConfigError, match=r"scale = 0 is not accepted; accepted: a number in \(0, 1\]"
+    ):
         paper_plan(scale=0)
-    with pytest.raises(ConfigError, match=r"scale = 2"):
+    with pytest.raises(ConfigError, match=r"scale = 2 is not accepted; accepted: a number in"):
         paper_plan(scale=2)
 
 
@@ -263,9 +269,11 @@ def test_saving_definitions():
     assert math.floor(saving(493.273, 450.021) * 100) / 100 == PAPER_TABLE1_SAVING
     assert table2_saving(3976.05, 4245.36) == pytest.approx(-6.34, abs=0.005)
     assert table2_saving(1.0, 1.0) == 0.0
-    with pytest.raises(ConfigError, match="must be > 0"):
+    with pytest.raises(
+        ConfigError, match=r"e_without = 0.0 is not accepted; accepted: a number > 0"
+    ):
         saving(0.0, 1.0)
-    with pytest.raises(ConfigError, match="must be > 0"):
+    with pytest.raises(ConfigError, match=r"e_i = 0.0 is not accepted; accepted: a number > 0"):
         table2_saving(1.0, 0.0)
 
 
@@ -375,17 +383,23 @@ def test_bad_flags_give_clear_errors(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["paper", "--experiments", "4"])
     assert e.value.code == 2
-    assert "unknown experiment '4'; choose from 1, 2, 3" in capsys.readouterr().err
+    assert (
+        "experiment = '4' is not accepted; accepted: one or more of 1, 2, 3"
+        in capsys.readouterr().err
+    )
     with pytest.raises(SystemExit):
         main(["paper", "--experiments", "one"])
-    assert "unknown experiment 'one'" in capsys.readouterr().err
+    assert "experiment = 'one' is not accepted" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["paper", "--quick", "--bogus"])
     assert "unrecognized arguments: --bogus" in capsys.readouterr().err
     file = tmp_path / "a_file"
     file.write_text("x")
     assert main(["paper", "--quick", "--out", str(file), "--no-progress"]) == 2
-    assert "is a file; give a folder" in capsys.readouterr().err
+    assert (
+        f"--out = {str(file)!r} is not accepted; accepted: a folder, not a file"
+        in capsys.readouterr().err
+    )
 
 
 def test_help_reads_well(capsys):
@@ -403,9 +417,19 @@ def test_help_reads_well(capsys):
 # --------------------------------------------------------------------------- the API
 
 
-@pytest.mark.parametrize(
-    "name", ["mmqp.experiments", "mmqp.experiments.paper", "mmqp.experiments.report"]
-)
+EXPERIMENT_MODULES = [
+    "mmqp.experiments", "mmqp.experiments.paper", "mmqp.experiments.report",
+    "mmqp.experiments.paper_data", "mmqp.experiments.paper_rows",
+    "mmqp.experiments.paper_explain", "mmqp.experiments.runner", "mmqp.experiments.keys",
+    "mmqp.experiments.tabular", "mmqp.experiments.compare", "mmqp.experiments.compare_plan",
+    "mmqp.experiments.compare_run", "mmqp.experiments.compare_figures",
+    "mmqp.experiments.compare_output", "mmqp.experiments.sweep", "mmqp.experiments.sweep_spec",
+    "mmqp.experiments.sweep_table", "mmqp.experiments.sweep_report", "mmqp.plots",
+    "mmqp.provenance", "mmqp.report_html",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", EXPERIMENT_MODULES)
 def test_public_names_resolve_and_all_is_sorted(name):
     module = importlib.import_module(name)
 
@@ -418,6 +442,9 @@ def test_public_names_resolve_and_all_is_sorted(name):
 
 
 def test_importing_the_experiments_pulls_in_no_matplotlib():
-    code = "import sys, mmqp.experiments; print('matplotlib' in sys.modules)"
+    code = (
+        "import sys, mmqp.experiments, mmqp.experiments.compare, mmqp.experiments.sweep;"
+        "print('matplotlib' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

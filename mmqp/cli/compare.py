@@ -7,11 +7,7 @@ import sys
 import time
 from pathlib import Path as FilePath
 
-from ..scenario import (
-    Scenario,
-)
 from ._shared import (
-    DEFAULTS,
     EXIT_BAD_INPUT,
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -20,7 +16,12 @@ from ._shared import (
     _name_list,
     _positive_int,
     _require_extra,
+    add_option,
+    scenario_overrides,
 )
+
+#: The parser and command functions are private: ``mmqp.cli`` assembles them.
+__all__: list[str] = []
 
 
 def _add_compare_parser(sub: argparse._SubParsersAction) -> None:
@@ -55,20 +56,20 @@ def _add_compare_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--config", type=FilePath, default=None, metavar="FILE",
                    help="scenario file (TOML) whose values every cell starts from")  # fmt: skip
-    p.add_argument("--robot", default=None, help="robot: paper or tiago (default: the base's)")
-    p.add_argument(
-        "--distance",
-        type=float,
-        default=None,
+    add_option(p, "robot", help="robot name, `mmqp robots` (default: the config's, else paper)")
+    add_option(
+        p,
+        "distance",
         help=f"distance of every cell [m] (default: the config's, else {DEFAULT_DISTANCE:g}; "
         f"{QUICK_DISTANCE:g} with --quick)",
     )
     p.add_argument("--paths", type=_name_list, default=None, metavar="LIST",
                    help=f"comma-separated paths (default: {','.join(PATHS)})")  # fmt: skip
     p.add_argument("--speed-laws", type=_name_list, default=SPEED_LAWS, metavar="LIST",
-                   help="comma-separated speed laws")  # fmt: skip
+                   help="comma-separated speed laws (any registered law)")  # fmt: skip
     p.add_argument("--resolvers", type=_name_list, default=VARIANT_NAMES, metavar="LIST",
-                   help="comma-separated resolver variants")  # fmt: skip
+                   help="comma-separated resolver variants, or any registered resolver "
+                   "(run with W = I)")  # fmt: skip
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="local worker processes (default: one per CPU)")  # fmt: skip
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -123,16 +124,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _require_extra("distributed", "sweep", "--scheduler (a Dask cluster)")
     from tqdm import tqdm
 
-    from ..config import load_scenario_fields
+    from ..config import compose_scenario, load_scenario_fields
     from ..experiments.compare import compare_plan, format_compare_table, run_compare, write_compare
 
     fields = load_scenario_fields(args.config) if args.config is not None else {}
-    if args.robot is not None:
-        fields["robot"] = args.robot
-    distance = args.distance
-    if distance is None and "distance" in fields and fields["distance"] is not None:
-        distance = fields["distance"]
-    base = Scenario.from_dict({**DEFAULTS.to_dict(), **fields})
+    overrides = scenario_overrides(args)  # --robot and --distance, if typed
+    base = compose_scenario(overrides={**fields, **overrides})  # defaults < file < flags
+    distance = base.distance if "distance" in fields or "distance" in overrides else None
     cells = compare_plan(
         base,
         paths=args.paths,
