@@ -8,7 +8,7 @@ compensator picks v_ref so that the model reaches, after one period,
 
     v(k) = v_c(k) − W_v·ṽ(k−1),      ṽ = v_c − v                          (eq. 20)
 
-which is the corrected eq. (24) (paper/ERRATA.md)::
+which is the corrected eq. (24) (docs/model.md, "Where mmqp departs from the paper")::
 
     v_ref(k) = M·(v_c(k) − W_v·ṽ(k−1) − v(k−1))/T0 + C·v + g
 
@@ -95,7 +95,7 @@ def check_velocity_weights(W_v: object) -> np.ndarray:
 
 
 class Compensator:
-    """The dynamic compensation controller of eq. (24), corrected (ERRATA).
+    """The dynamic compensation controller of eq. (24), corrected (docs/model.md).
 
     Args:
         model_fn: (q, v) → (M (n, n), C·v (n,), g (n,)), the velocity-input model
@@ -182,7 +182,7 @@ class InputModel:
         M = H⁻¹(M̄ + D),   C = H⁻¹(C̄ + P),   g = H⁻¹ ḡ,
         d = H⁻¹(Aᵀ τ_c tanh(A v/ω_ε) − Q_g − Aᵀ I − d̄)
 
-    which is eq. (2) as corrected in the ERRATA. The integral term I and the Coulomb
+    which is eq. (2) as corrected in docs/model.md. The integral term I and the Coulomb
     and ground forces (not linear in v) are in d. How I is treated decides what the
     compensator may use:
 

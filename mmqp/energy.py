@@ -20,7 +20,7 @@ Departures from the printed forms, on purpose:
   :class:`~mmqp.actuators.ActuatorSpec` docstring's steady-state form): the smoothing
   speed ω_ε (:data:`DEFAULT_SMOOTHING_SPEED`) keeps the power continuous through
   ω = 0 and makes a servo holding still draw no friction current.
-* ``|u| ≤ V_bus`` (ARCHITECTURE.md) is *reported*, not enforced: samples with
+* ``|u| ≤ V_bus`` (the model's design) is *reported*, not enforced: samples with
   ``|u| > V_bus`` are flagged (``saturated``) and metered as they are. Clipping belongs
   to the plant, which must then deliver less torque or speed.
 
@@ -42,7 +42,7 @@ integrated terms add up to the integrated power just as the samples do.
 
 Summaries (:class:`EnergySummary`, :class:`EnergyLog`) and the paper's units
 (:func:`charge_to_energy`: Table 1's "Energy consumed [J]" column is a charge in A·s,
-ERRATA) are in :mod:`mmqp.energy_summary`. Every name of those two modules that
+docs/model.md) are in :mod:`mmqp.energy_summary`. Every name of those two modules that
 callers use is re-exported here.
 """
 

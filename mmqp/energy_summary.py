@@ -1,6 +1,6 @@
 """What a metered run reports: its energy summary, its per-tick log, the paper's units.
 
-Paper's tables: Table 1's column "Energy consumed [J]" is charge in A·s (ERRATA);
+Paper's tables: Table 1's column "Energy consumed [J]" is charge in A·s (docs/model.md);
 :func:`charge_to_energy` turns it into joules (E = Q × V_bus), :func:`energy_to_charge`
 back.
 """
@@ -23,14 +23,14 @@ __all__ = [
     "energy_to_charge",
 ]
 
-#: The bus voltage the paper multiplies its charges by to get joules [V] (ERRATA).
+#: The bus voltage the paper multiplies its charges by to get joules [V] (docs/model.md).
 PAPER_BUS_VOLTAGE = 29.0
 
 
 def charge_to_energy(charge: float, bus_voltage: float = PAPER_BUS_VOLTAGE) -> float:
     """Return the energy [J] of a charge drawn at a constant bus voltage: E = Q × V_bus.
 
-    ERRATA: Table 1's "Energy consumed [J]" column of the paper is a charge in A·s;
+    docs/model.md: Table 1's "Energy consumed [J]" column of the paper is a charge in A·s;
     ``charge_to_energy(493.273)`` ≈ 14.3 kJ puts it beside Table 2 and this meter.
 
     Args:

@@ -12,7 +12,7 @@ path is monotone and never takes a shortcut to another part of the curve.
 The module knows nothing about robots.
 
 Where this departs from the printed paper (Acosta Núñez et al. 2019, see
-``paper/ERRATA.md``):
+docs/model.md, "Where mmqp departs from the paper"):
 
 * §4.1.2 / eq. (3): Γ is the **curvature** κ = |ṗ×p̈|/|ṗ|³ in 1/m (the paper
   calls it "radius of curvature").

@@ -2,7 +2,7 @@
 
 Three kinds ship, each a callable ``secondary(robot, q, J, sample) -> v0 (n,)``:
 
-* :class:`PaperSecondary`: eq. (13) as corrected in ERRATA. Platform terms
+* :class:`PaperSecondary`: eq. (13) as corrected in docs/model.md. Platform terms
 
       u0 = u_max / (1 + k_u·tanh(l_u·Γ_xy))
       ω0 = ζ_xy·k_ω·tanh(l_ω·Γ_xy)
@@ -129,7 +129,7 @@ def _check_open_unit(name: str, value: float) -> None:
 
 @dataclass(frozen=True)
 class PaperSecondary(Secondary):
-    """Eq. (13) as corrected in ERRATA (see the module docstring).
+    """Eq. (13) as corrected in docs/model.md (see the module docstring).
 
     Attributes:
         q_dm: (n_arm,) arm posture of maximum manipulability [rad].

@@ -206,7 +206,14 @@ def test_the_configurations_are_the_papers(quick):
 def test_report_explains_the_terms(quick):
     out, _, _ = quick
     report = (out / "report.md").read_text()
-    for word in ("standby", "electronics", "copper", "viscous_friction", "platform (", "ERRATA"):
+    for word in (
+        "standby",
+        "electronics",
+        "copper",
+        "viscous_friction",
+        "platform (",
+        "docs/model.md",
+    ):
         assert word in report
     assert "Where the model agrees with the paper" in report
 

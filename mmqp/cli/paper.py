@@ -45,7 +45,7 @@ def _add_paper_parser(sub: argparse._SubParsersAction) -> None:
             "  3  Table 2: sine path, ~33 m, four configurations of the manipulability\n"
             "     term and ROC\n"
             "Prints each table beside the paper's printed numbers (charge in A·s, energy\n"
-            "in J: see paper/ERRATA.md) and writes the tables (CSV, JSON), the Runs, PNG\n"
+            "in J: see docs/model.md) and writes the tables (CSV, JSON), the Runs, PNG\n"
             "figures and report.md (the tables, figures and which loss terms drive the\n"
             "differences) to the output folder. The full set takes a couple of minutes;\n"
             "--quick runs every distance at 10 %."

@@ -10,20 +10,20 @@ table of the same quantities the paper prints, beside the paper's own numbers:
   paper's redundancy term (``secondary="paper"``). Saving with ROC =
   (E_without − E_with)/E_without.
 * **Experiment 2** (:func:`experiment2`): equal-error comparison over 70 m, v_max
-  0.25 m/s without ROC against 0.45 m/s with ROC, on the same ellipse (ERRATA: the
+  0.25 m/s without ROC against 0.45 m/s with ROC, on the same ellipse (docs/model.md: the
   paper prints the experiment-1 formula for it). Energy, J/m, m/J and the distance
   a 500 J budget would buy.
 * **Experiment 3 / Table 2** (:func:`experiment3`): four configurations on the
   ``sine`` preset (~33 m): (i) no manipulability term, no ROC; (ii) ROC without
   manipulability; (iii) manipulability without ROC; (iv) both (the reference).
-  "Energy saved" = (E_ref − E_i)/E_i with E_ref the fourth (ERRATA).
+  "Energy saved" = (E_ref − E_i)/E_i with E_ref the fourth (docs/model.md).
 
-Units (ERRATA, "The tables' arithmetic"): energy in J, charge in A·s, current in A,
+Units (docs/results.md): energy in J, charge in A·s, current in A,
 power in W. Table 1's printed "Energy consumed [J]" column is a charge in A·s; the
 paper's energy in joules is that charge × 29 V (:func:`mmqp.energy.charge_to_energy`).
 
 Nothing here is tuned to match the paper: every number in our rows comes out of the
-model as it is (ERRATA, "What the physics says about the paper's claim").
+model as it is (docs/results.md).
 
 Every row is a plain dict keyed by the ``key`` of the table's :class:`Quantity`
 specs, plus ``key`` (configuration id), ``configuration`` (label), ``run`` (the

@@ -4,7 +4,7 @@ Acosta Núñez et al. (2019), §5.2: the paths, distances and speeds of the thre
 experiments, the configurations of Table 2, the quantities each of our tables
 shows (:data:`QUANTITIES`, as :class:`Quantity` values) and the paper's own rows
 as printed (:data:`PAPER_TABLE1`, :data:`PAPER_EXPERIMENT2`, :data:`PAPER_TABLE2`),
-with the corrections of ERRATA (units; what is a charge, what an energy).
+with the corrections of docs/model.md (units; what is a charge, what an energy).
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ TABLE1_DISTANCE = 100.0  # [m]
 TABLE1_V_MAX = 0.5  # [m/s]
 
 #: Experiment 2: 70 m, 0.25 m/s without ROC against 0.45 m/s with ROC (§5.2). The
-#: paper prints the experiment-1 ellipse for it (ERRATA, "Paths the paper names").
+#: paper prints the experiment-1 ellipse for it (docs/model.md).
 EXPERIMENT2_PATH = "ellipse"
 EXPERIMENT2_DISTANCE = 70.0  # [m]
 EXPERIMENT2_V_MAX_CONSTANT = 0.25  # [m/s]
@@ -187,7 +187,7 @@ def _paper_row(key: str, configuration: str, values: Mapping[str, Any]) -> Mappi
 
 
 #: The paper's Table 1 as printed (§5.2, "Table 1. ... 8.76% energy saving"); the
-#: "Energy consumed [J]" column is kept under ``charge_As`` (ERRATA: it is a charge),
+#: "Energy consumed [J]" column is kept under ``charge_As`` (docs/model.md: it is a charge),
 #: and ``energy_J`` is derived as charge × 29 V.
 PAPER_TABLE1 = (
     _paper_row(
@@ -229,7 +229,7 @@ PAPER_TABLE1 = (
 PAPER_TABLE1_SAVING = 8.76
 
 #: The paper's experiment-2 figures as printed in §5.2's text (the totals are printed
-#: as "302,464 Joules" and "208,102 Joules"; ERRATA: they contradict the per-metre
+#: as "302,464 Joules" and "208,102 Joules"; docs/model.md: they contradict the per-metre
 #: figures, and the 115 m / 125 m follow from a 500 kJ budget, not 500 J).
 PAPER_EXPERIMENT2 = (
     _paper_row(

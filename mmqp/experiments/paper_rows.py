@@ -64,7 +64,7 @@ def saving(e_without: float, e_with: float) -> float:
 
 
 def table2_saving(e_ref: float, e_i: float) -> float:
-    """Return Table 2's "Energy saved" [%]: 100 · (E_ref − E_i)/E_i (ERRATA).
+    """Return Table 2's "Energy saved" [%]: 100 · (E_ref − E_i)/E_i (docs/model.md).
 
     Args:
         e_ref: Energy of the reference (fourth) configuration [J].
@@ -246,7 +246,7 @@ def table1_notes(rows: Sequence[dict[str, Any]]) -> tuple[str, ...]:
     without, with_roc = rows
     paper_without, paper_with = PAPER_TABLE1
     notes = [
-        "The paper's 'Energy consumed [J]' is a charge in A·s (ERRATA): 2.613 A × 190 s = "
+        "The paper's 'Energy consumed [J]' is a charge in A·s (docs/model.md): 2.613 A × 190 s = "
         f"{2.613 * 190:.1f} A·s ≈ 493.273; its energy is charge × 29 V = "
         f"{paper_without['energy_J']:.0f} J and {paper_with['energy_J']:.0f} J "
         f"(mean power × time: {75.777 * 190:.0f} J and {40.571 * 325:.0f} J).",
@@ -281,7 +281,7 @@ def experiment2_notes(rows: Sequence[dict[str, Any]]) -> tuple[str, ...]:
         with_roc["rms_error_mm"] / without["rms_error_mm"] if without["rms_error_mm"] else math.nan
     )
     return (
-        "The paper's experiment-2 figures are internally inconsistent (ERRATA): "
+        "The paper's experiment-2 figures are internally inconsistent (docs/model.md): "
         f"{p_without['energy_J']:,.0f} J / 70 m = {p_without['energy_J'] / 70:,.0f} J/m "
         f"(printed {p_without['energy_per_metre_J_per_m']:.0f}), but "
         f"{p_with['energy_J']:,.0f} J / 70 m = {p_with['energy_J'] / 70:,.0f} J/m "
@@ -312,7 +312,7 @@ def table2_notes(rows: Sequence[dict[str, Any]], runs: Mapping[str, Run]) -> tup
         "minimum-norm law of eq. 9, no manipulability or posture term), (iii) and (iv) "
         "the paper's eq. (13) term (secondary = 'paper').",
         "Energy saved is (E_ref − E_i)/E_i with E_ref the fourth configuration, as the "
-        "paper defines it (ERRATA): negative means the reference drew less.",
+        "paper defines it (docs/model.md): negative means the reference drew less.",
         "The paper's rows cover different distances (32.74–34.1 m); ours all stop at the "
         "same progress along the sine path.",
         "The paper does not define its 'Accumulated Error' nor give its unit; ours is "

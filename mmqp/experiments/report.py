@@ -280,7 +280,7 @@ def _report(results: PaperResults, figures: Mapping[str, list[FilePath]], out: F
         "Acosta Núñez et al. (2019), *Energy-Saver Mobile Manipulator Based on Numerical "
         "Methods*, §5.2, reproduced with mmqp's dynamic plant (rigid-body dynamics, servo "
         "velocity loops, skid-steer ground forces) and its energy meter, with the "
-        "corrections of ERRATA.md. Our numbers are what the model gives; they were not "
+        "corrections listed in docs/model.md. Our numbers are what the model gives; they were not "
         "tuned to match the paper's.",
         "",
         f"Run with {mode}; {sum(len(r.runs) for r in results.experiments)} runs in "
@@ -288,7 +288,7 @@ def _report(results: PaperResults, figures: Mapping[str, list[FilePath]], out: F
         + ", ".join(f"{k} {v}" for k, v in results.versions.items())
         + ".",
         "",
-        "Units (ERRATA): energy in J, charge in A·s, current in A, power in W. The "
+        "Units (docs/model.md): energy in J, charge in A·s, current in A, power in W. The "
         "paper's Table 1 column 'Energy consumed [J]' is a charge in A·s; its energy is "
         f"that charge × 29 V. Values marked {DERIVED_MARK} are derived from the paper's "
         "printed numbers. Mean current = charge / time; current peaks are the largest and "
