@@ -4,8 +4,8 @@ Each preset is a documented formula sampled into a :class:`mmqp.path.Path`.
 The paper (Acosta Núñez et al. 2019, §5) gives the formula of experiment 1 only
 (the ellipse); its "flower", "chair" and "sine" paths appear in figures the
 text does not contain, so they are defined here (docs/model.md, "Where mmqp
-departs from the paper"). Every preset starts at its first point, lies at heights within 0.45–0.75 m (the
-paper's range) and is in metres.
+departs from the paper"). Every preset starts at its first point, lies at
+heights within 0.45–0.75 m (the paper's range) and is in metres.
 
 =========  ======  ==================  ==============================================
 name       closed  length [m]          formula

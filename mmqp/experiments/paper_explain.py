@@ -286,8 +286,9 @@ second, and so does holding the arm against gravity (copper loss of the holding
 torque): a slower run pays them for longer. Whether the ROC law saves energy is the
 balance of the two, and the model's numbers above are that balance as it comes out;
 nothing was tuned to match the paper (docs/results.md). The paper measured
-current with the servos' own readings (§5.1), which see neither the computer nor the control board; a meter that misses most of the
-time-proportional draw favours the slower ROC run."""
+current with the servos' own readings (§5.1), which see neither the computer
+nor the control board; a meter that misses most of the time-proportional draw
+favours the slower ROC run."""
 
 
 def currents_note(results: PaperResults) -> str:
