@@ -107,11 +107,11 @@ def test_fallback_to_pinv_is_counted():
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"resolver": "lstsq"}, r"resolver = 'lstsq' is not accepted; choose one of pinv, qp"),
-        ({"limits": ("speed",)}, r"limits = 'speed' is not accepted; choose one of velocity"),
-        ({"weights": "heavy"}, r"weights = 'heavy' is not accepted; choose one of identity"),
-        ({"fallback": "retry"}, r"fallback = 'retry' is not accepted; choose one of raise"),
-        ({"slack": "yes"}, r"slack = 'yes' must be true or false"),
+        ({"resolver": "lstsq"}, r"resolver = 'lstsq' is not accepted; accepted: one of pinv, qp"),
+        ({"limits": ("speed",)}, r"limits = \('speed',\) is not accepted; accepted: a list of"),
+        ({"weights": "heavy"}, r"weights = 'heavy' is not accepted; accepted: one of identity"),
+        ({"fallback": "retry"}, r"fallback = 'retry' is not accepted; accepted: one of raise"),
+        ({"slack": "yes"}, r"slack = 'yes' is not accepted; accepted: true or false"),
         ({"solver": ""}, r"solver = '' is not accepted"),
     ],
 )

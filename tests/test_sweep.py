@@ -139,7 +139,7 @@ def test_spec_errors_name_the_key_and_what_is_accepted(tmp_path):
             "[grid]\nk = 1.0\n",
             "[grid] k = 1.0 is not accepted; accepted: a non-empty list of values of k",
         ),
-        ("[grid]\nk = [-1.0]\n", "[grid] k = -1.0 is not accepted; it must be >= 0"),
+        ("[grid]\nk = [-1.0]\n", "[grid] k = -1.0 is not accepted; accepted: a number >= 0"),
         (
             '[grid]\nweights = ["heavy"]\n',
             "weights = 'heavy' is not accepted; accepted: one of identity",
@@ -161,7 +161,10 @@ def test_spec_errors_name_the_key_and_what_is_accepted(tmp_path):
             "[sweep]\nsamples = -1\n[grid]\nk = [1.0]\n",
             "[sweep] samples = -1 is not accepted; accepted: an integer >= 0",
         ),
-        ("[base]\nv_max = -1\n[grid]\nk = [1]\n", "[base] v_max = -1.0 is not accepted"),
+        (
+            "[base]\nv_max = -1\n[grid]\nk = [1]\n",
+            "[base] v_max = -1 is not accepted; accepted: a number > 0 [m/s]",
+        ),
         ('[base]\nplant = "kinematic"\n', "the spec varies nothing"),
         ("[sweeep]\n", "unknown table or key 'sweeep'"),
     ]
