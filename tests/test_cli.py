@@ -37,6 +37,7 @@ def test_run_help_reads_well(capsys):
     assert "(default: ellipse)" in out
 
 
+@pytest.mark.slow
 def test_run_writes_the_run_and_prints_a_summary(tmp_path, capsys):
     code = main(["run", "--distance", "3", "--out", str(tmp_path / "r"), "--no-progress"])
     assert code == 0
@@ -48,6 +49,7 @@ def test_run_writes_the_run_and_prints_a_summary(tmp_path, capsys):
     assert summary["summary"]["distance"] == pytest.approx(3.0, abs=0.05)
 
 
+@pytest.mark.slow
 def test_console_script_runs(tmp_path):
     exe = shutil.which("mmqp", path=os.path.dirname(sys.executable))
     assert exe, "the mmqp console script is installed beside the interpreter"
@@ -97,6 +99,7 @@ def test_presets_and_robots_list(capsys):
     assert "paper" in out and "tiago" in out
 
 
+@pytest.mark.slow
 def test_ctrl_c_saves_what_was_computed(tmp_path):
     import signal
     import time
@@ -124,6 +127,7 @@ def test_ctrl_c_saves_what_was_computed(tmp_path):
     assert "interrupted" in stdout
 
 
+@pytest.mark.slow
 def test_run_draws_plots(tmp_path):
     code = main(["run", "--distance", "2", "--out", str(tmp_path), "--no-progress", "--plots"])
     assert code == 0

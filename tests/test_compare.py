@@ -32,6 +32,7 @@ def read_csv(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_quick_compare_writes_every_output_and_they_agree_with_the_runs(tmp_path, capsys):
     out = tmp_path / "cmp"
     code = main(["compare", "--quick", "--out", str(out), "--workers", "2", "--no-progress"])
@@ -107,6 +108,7 @@ def test_quick_compare_writes_every_output_and_they_agree_with_the_runs(tmp_path
     assert agree >= 1
 
 
+@pytest.mark.slow
 def test_pinv_and_qp_mirror_agree_where_no_limit_is_active(tmp_path):
     cells = compare_plan(
         Scenario(), paths=("chair",), speed_laws=("roc",), variants=("pinv", "qp"), distance=3.0
@@ -122,6 +124,7 @@ def test_pinv_and_qp_mirror_agree_where_no_limit_is_active(tmp_path):
     assert any("pinv vs QP mirror with no active bound" in note for note in result.notes)
 
 
+@pytest.mark.slow
 def test_compare_on_tiago_runs_the_dynamic_plant_and_every_weighting(tmp_path):
     out = tmp_path / "tiago"
     code = main(
@@ -153,6 +156,7 @@ def test_compare_on_tiago_runs_the_dynamic_plant_and_every_weighting(tmp_path):
     assert "torso_lift_joint" in summary["energy"]["by_actuator"]
 
 
+@pytest.mark.slow
 def test_compare_config_is_the_base_and_flags_override_it(tmp_path):
     config = tmp_path / "base.toml"
     config.write_text('v_max = 0.3\ndistance = 2.5\n[plant]\nkind = "kinematic"\n')

@@ -190,6 +190,7 @@ def test_every_shipped_example_loads():
 # ---------------------------------------------------------------- mmqp run --config
 
 
+@pytest.mark.slow
 def test_run_config_typed_flags_override_the_file_and_only_those(tmp_path, capsys):
     config = write(
         tmp_path,

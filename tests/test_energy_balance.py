@@ -35,6 +35,7 @@ def total_energy(plant, model, robot, q, v):
     return 0.5 * v @ M @ v + pin.computePotentialEnergy(robot.model, robot.model.createData(), q)
 
 
+@pytest.mark.slow
 def test_electrical_energy_equals_the_change_of_mechanical_energy(paper):
     table = load_actuator_table()
     options = PlantOptions(

@@ -16,6 +16,7 @@ def short_run():
     return simulate(Scenario(distance=2.0))
 
 
+@pytest.mark.slow
 def test_round_trip(tmp_path, short_run):
     save_run(short_run, tmp_path / "r")
     back = load_run(tmp_path / "r")
@@ -39,6 +40,7 @@ def test_missing_file(tmp_path):
         load_run(tmp_path / "nothing.npz")
 
 
+@pytest.mark.slow
 def test_truncated_file(tmp_path, short_run):
     save_run(short_run, tmp_path)
     data = (tmp_path / "run.npz").read_bytes()
@@ -47,6 +49,7 @@ def test_truncated_file(tmp_path, short_run):
         load_run(tmp_path)
 
 
+@pytest.mark.slow
 def test_other_version(tmp_path, short_run):
     save_run(short_run, tmp_path)
     with np.load(tmp_path / "run.npz") as d:
@@ -80,6 +83,7 @@ def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["f.txt"]
 
 
+@pytest.mark.slow
 def test_npz_is_a_plain_zip(tmp_path, short_run):
     save_run(short_run, tmp_path)
     with zipfile.ZipFile(tmp_path / "run.npz") as z:

@@ -28,6 +28,7 @@ def start_off_the_line(robot, path, offset):
     return initial_configuration(robot, moved, qa)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("W", [(0.3, 0.5, 0.8), (0.9, 0.1, 0.5)])
 def test_error_shrinks_by_one_minus_W_per_tick_on_a_straight_path(paper, W):
     """Eq. (19) with the discrete model of eq. (5): h(k+1) = h(k) + T0·J v(k)."""
@@ -67,6 +68,7 @@ def _move_to(robot, q, target):
     return q
 
 
+@pytest.mark.slow
 def test_real_integration_follows_eq_19_to_first_order(paper):
     path = straight_line()
     W = np.array([0.5, 0.5, 0.5])

@@ -66,6 +66,7 @@ def _csv(out, name):
 # --------------------------------------------------------------------------- the quick command
 
 
+@pytest.mark.slow
 def test_quick_command_writes_every_file(quick):
     out, code, _ = quick
     assert code == 0
@@ -90,6 +91,7 @@ def test_quick_command_writes_every_file(quick):
         assert (out / link).is_file(), link
 
 
+@pytest.mark.slow
 def test_quick_command_prints_the_tables_beside_the_paper(quick):
     out, _, stdout = quick
     for title in ("Table 1", "Experiment 2", "Table 2"):
@@ -100,6 +102,7 @@ def test_quick_command_prints_the_tables_beside_the_paper(quick):
     assert "mmqp" in stdout and "paper" in stdout
 
 
+@pytest.mark.slow
 def test_csv_and_json_parse_and_agree(quick):
     out, _, _ = quick
     for name in TABLES:
@@ -122,6 +125,7 @@ def test_csv_and_json_parse_and_agree(quick):
                     assert float(rec[key]) == pytest.approx(row[key], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_table_values_are_those_of_the_saved_runs(quick):
     out, _, _ = quick
     for name in TABLES:
@@ -157,6 +161,7 @@ def test_table_values_are_those_of_the_saved_runs(quick):
                 )
 
 
+@pytest.mark.slow
 def test_savings_are_computed_as_defined(quick):
     out, _, _ = quick
     without, with_roc = _json(out, "table1")["rows"]
@@ -174,6 +179,7 @@ def test_savings_are_computed_as_defined(quick):
     assert rows["iv"]["energy_saved_percent"] == 0.0
 
 
+@pytest.mark.slow
 def test_roc_runs_take_longer_on_the_same_distance(quick):
     out, _, _ = quick
     without, with_roc = _json(out, "table1")["rows"]
@@ -184,6 +190,7 @@ def test_roc_runs_take_longer_on_the_same_distance(quick):
     assert rows["iv"]["time_s"] > rows["iii"]["time_s"]
 
 
+@pytest.mark.slow
 def test_the_configurations_are_the_papers(quick):
     out, _, _ = quick
     t1 = {r["key"]: r["scenario"] for r in _json(out, "table1")["rows"]}
@@ -203,6 +210,7 @@ def test_the_configurations_are_the_papers(quick):
     assert {s["path"] for s in t2.values()} == {"sine"}
 
 
+@pytest.mark.slow
 def test_report_explains_the_terms(quick):
     out, _, _ = quick
     report = (out / "report.md").read_text()
@@ -247,6 +255,7 @@ def test_plan_scales_distances_and_rejects_bad_input():
         paper_plan(scale=2)
 
 
+@pytest.mark.slow
 def test_library_reports_progress_and_prints_nothing(capsys):
     events = []
     results = run_paper((3,), scale=0.02, progress=events.append)

@@ -244,6 +244,7 @@ def test_preloaded_loops_hold_from_the_first_step(paper, table):
 FREE_OPTIONS = dict(motor_friction=False, ground="none", voltage_saturation=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("every", [1, 5])
 def test_free_motion_conserves_energy(paper, table, every):
     """Motors off (τ_m = 0), no friction: KE + PE stays constant over 10 s.

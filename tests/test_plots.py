@@ -13,6 +13,7 @@ def run():
     return simulate(Scenario(path="circle", distance=14.0, plant="kinematic"))
 
 
+@pytest.mark.slow
 def test_top_view_is_a_picture_with_content(run, tmp_path):
     out = plot_top_view([("a", run), ("b", run)], tmp_path / "top.png", strokes=10)
     import matplotlib.image as mpimg
@@ -22,6 +23,7 @@ def test_top_view_is_a_picture_with_content(run, tmp_path):
     assert np.std(img[..., :3]) > 0.05  # not blank
 
 
+@pytest.mark.slow
 def test_unmetered_runs_are_refused_for_energy_plots(run, tmp_path):
     with pytest.raises(MmqpError, match=r"has no 'bus_power' array"):
         plot_power([("kinematic", run)], tmp_path / "p.png")

@@ -34,6 +34,7 @@ def q_dm_paper(robots):
     return max_manipulability_posture(robots["paper"].copy(), 0.6)
 
 
+@pytest.mark.slow
 def test_q_dm_puts_the_end_effector_at_the_height_and_is_a_local_maximum(paper, q_dm_paper):
     q = paper.configuration(0, 0, 0, q_dm_paper)
     assert paper.fk(q)[2] == pytest.approx(0.6, abs=1e-3)
@@ -54,10 +55,12 @@ def test_q_dm_puts_the_end_effector_at_the_height_and_is_a_local_maximum(paper, 
     assert w > 0.01  # far from a singular arm
 
 
+@pytest.mark.slow
 def test_q_dm_is_reproducible(paper, q_dm_paper):
     assert np.allclose(max_manipulability_posture(paper, 0.6), q_dm_paper)
 
 
+@pytest.mark.slow
 def test_unreachable_height(paper):
     with pytest.raises(
         UnreachablePathError, match=r"height 5.000 m .* reachable heights are about"
@@ -65,6 +68,7 @@ def test_unreachable_height(paper):
         max_manipulability_posture(paper, 5.0)
 
 
+@pytest.mark.slow
 def test_paper_v0_on_a_straight_stretch(paper, q_dm_paper):
     sec = PaperSecondary(q_dm=q_dm_paper, u_max=0.5)
     qa = q_dm_paper + 0.1
@@ -75,6 +79,7 @@ def test_paper_v0_on_a_straight_stretch(paper, q_dm_paper):
     assert np.allclose(v0[2:], -0.1 * sec.arm_gain)
 
 
+@pytest.mark.slow
 def test_paper_v0_in_a_curve_follows_eq_13_corrected(paper, q_dm_paper):
     sec = PaperSecondary(q_dm=q_dm_paper, u_max=0.5, k_u=1.0, l_u=1.0, k_w=0.3, l_w=2.0)
     q = paper.configuration(0, 0, 0, q_dm_paper)
@@ -93,6 +98,7 @@ def test_paper_v0_in_a_curve_follows_eq_13_corrected(paper, q_dm_paper):
     assert mirrored[1] == pytest.approx(-v0[1])
 
 
+@pytest.mark.slow
 def test_paper_v0_rejects_bad_gains(q_dm_paper):
     with pytest.raises(ParameterError, match=r"arm_gain = \[1.0\] is not accepted; accepted: 6"):
         PaperSecondary(q_dm=q_dm_paper, u_max=0.5, arm_gain=[1.0])

@@ -14,6 +14,7 @@ def default_run():
     return simulate(Scenario())
 
 
+@pytest.mark.slow
 def test_default_run_goes_round_the_ellipse_and_stays_on_the_path(default_run):
     s = default_run.summary
     assert s.status == "completed"
@@ -25,6 +26,7 @@ def test_default_run_goes_round_the_ellipse_and_stays_on_the_path(default_run):
     assert s.velocity_violations == 0
 
 
+@pytest.mark.slow
 def test_default_run_arrays_are_consistent(default_run):
     a = default_run.arrays
     K = default_run.ticks
@@ -36,12 +38,14 @@ def test_default_run_arrays_are_consistent(default_run):
     assert np.corrcoef(a["curvature"], a["v_d"])[0, 1] < -0.9
 
 
+@pytest.mark.slow
 def test_roc_law_takes_longer_than_constant_speed(default_run):
     const = simulate(Scenario(speed_law="constant", distance=20.0))
     roc = simulate(Scenario(distance=20.0))
     assert roc.summary.duration > const.summary.duration
 
 
+@pytest.mark.slow
 def test_weighting_toward_the_arm_cuts_platform_travel():
     plain = simulate(Scenario(distance=30.0))
     weighted = simulate(Scenario(distance=30.0, weights="platform"))
@@ -50,6 +54,7 @@ def test_weighting_toward_the_arm_cuts_platform_travel():
     assert weighted.summary.rms_error_after_first_lap < 5e-3
 
 
+@pytest.mark.slow
 def test_tiago_follows_a_circle(robots):
     run = simulate(
         build(
@@ -62,17 +67,20 @@ def test_tiago_follows_a_circle(robots):
     assert run.summary.limit_violations == 0
 
 
+@pytest.mark.slow
 def test_open_path_ends_at_its_end():
     run = simulate(Scenario(path="line", distance=1000.0))
     assert run.summary.status == "end-of-path"
     assert run.summary.distance == pytest.approx(run.meta["path_length"], abs=0.05)
 
 
+@pytest.mark.slow
 def test_duration_limit():
     run = simulate(Scenario(distance=None, duration=3.0))
     assert run.ticks == 60
 
 
+@pytest.mark.slow
 def test_interrupt_keeps_what_was_computed():
     calls = []
 
@@ -101,6 +109,7 @@ def test_unreachable_path_height(paper):
         build(Scenario(), robot=paper, path=high)
 
 
+@pytest.mark.slow
 def test_a_robot_without_an_actuator_table_cannot_run_the_dynamic_plant():
     import dataclasses
 

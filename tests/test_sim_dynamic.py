@@ -16,6 +16,7 @@ def run():
     return simulate(Scenario(distance=6.0))
 
 
+@pytest.mark.slow
 def test_the_dynamic_run_is_metered_and_its_books_balance(run):
     energy = run.summary.energy
     T0 = run.scenario["T0"]
@@ -32,18 +33,21 @@ def test_the_dynamic_run_is_metered_and_its_books_balance(run):
     assert run["bus_current"].shape == (run.ticks, len(run.meta["actuators"]))
 
 
+@pytest.mark.slow
 def test_the_dynamic_robot_still_follows_the_path(run):
     assert run.summary.rms_error < 5e-3
     assert run.summary.velocity_rms_error > 0  # the plant does not track perfectly
     assert run.meta["kind"] == "dynamic"
 
 
+@pytest.mark.slow
 def test_compensation_is_switchable(run):
     assert np.array_equal(run["v_ref"], run["v_c"])  # off by default: v_ref = v_c
     on = simulate(Scenario(distance=2.0, compensation=True))
     assert not np.allclose(on["v_ref"], on["v_c"])
 
 
+@pytest.mark.slow
 def test_a_diverging_plant_stops_naming_the_tick_and_keeps_the_run(tmp_path):
     with pytest.raises(
         SimulationError, match=r"tick \d+ \(t = .* s\): the plant state is not finite"
@@ -58,6 +62,7 @@ def test_a_diverging_plant_stops_naming_the_tick_and_keeps_the_run(tmp_path):
     assert saved["summary"]["status"] == "failed"
 
 
+@pytest.mark.slow
 def test_regeneration_lowers_the_energy():
     plain = simulate(Scenario(distance=2.0))
     regen = simulate(Scenario(distance=2.0, regeneration=1.0))
@@ -67,6 +72,7 @@ def test_regeneration_lowers_the_energy():
     )
 
 
+@pytest.mark.slow
 def test_cli_prints_the_energy(tmp_path, capsys):
     assert main(["run", "--distance", "2", "--out", str(tmp_path), "--no-progress"]) == 0
     out = capsys.readouterr().out

@@ -15,6 +15,7 @@ from mmqp.sim import simulate
 ALL_LIMITS = ("velocity", "position", "acceleration")
 
 
+@pytest.mark.slow
 def test_qp_run_of_the_defaults_reproduces_the_pinv_run():
     pinv = simulate(Scenario())
     qp = simulate(Scenario(resolver="qp"))
@@ -25,6 +26,7 @@ def test_qp_run_of_the_defaults_reproduces_the_pinv_run():
     assert qp.summary.slack_ticks == 0 and qp.summary.fallback_ticks == 0
 
 
+@pytest.mark.slow
 def test_weighted_qp_run_reproduces_the_weighted_pinv_run():
     pinv = simulate(Scenario(distance=20.0, weights="platform"))
     qp = simulate(Scenario(distance=20.0, weights="platform", resolver="qp"))
@@ -67,6 +69,7 @@ def limited_runs():
     }
 
 
+@pytest.mark.slow
 def test_with_limits_active_the_qp_breaks_no_bound_and_keeps_the_path(limited_runs):
     qp, excess = limited_runs["qp"]
     assert qp.summary.saturated_ticks > 0  # bounds did bind
@@ -75,23 +78,27 @@ def test_with_limits_active_the_qp_breaks_no_bound_and_keeps_the_path(limited_ru
     assert qp.summary.max_error < 3e-3
 
 
+@pytest.mark.slow
 def test_eq_11_alone_breaks_the_acceleration_limit(limited_runs):
     _, excess = limited_runs["eq11"]
     assert int((excess > 1e-6).any(axis=1).sum()) > 0
     assert excess.max() > 0.05
 
 
+@pytest.mark.slow
 def test_the_saturated_pinv_keeps_the_limits_but_leaves_the_path(limited_runs):
     (sat, excess), (qp, _) = limited_runs["saturated"], limited_runs["qp"]
     assert excess.max() < 1e-9
     assert sat.summary.max_error > 4.0 * qp.summary.max_error
 
 
+@pytest.mark.slow
 def test_an_infeasible_qp_without_slack_stops_with_a_clear_error():
     with pytest.raises(SimulationError, match=r"tick 0 .*infeasible.*--slack"):
         limited_run(resolver="qp", distance=2.0)
 
 
+@pytest.mark.slow
 def test_the_slack_is_logged(limited_runs):
     qp, _ = limited_runs["qp"]
     assert qp["slack"].shape == (qp.ticks, 3)

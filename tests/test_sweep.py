@@ -186,6 +186,7 @@ def short_tasks(count, distance=0.5):
     ]
 
 
+@pytest.mark.slow
 def test_runner_in_this_process_keeps_order_runs_and_reports_progress():
     tasks = short_tasks(2)
     started, progress = [], []
@@ -208,6 +209,7 @@ def test_runner_in_this_process_keeps_order_runs_and_reports_progress():
         assert seen == sorted(seen) and seen[-1] == pytest.approx(0.5, abs=0.05)
 
 
+@pytest.mark.slow
 def test_runner_on_worker_processes_maps_each_outcome_to_its_task():
     tasks = short_tasks(3)
     outcomes = list(run_cells(tasks, workers=2, keep_runs=True))
@@ -276,6 +278,7 @@ def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path):
         run_sweep(spec, tmp_path / "out", workers=1)
 
 
+@pytest.mark.slow
 def test_sigkilled_sweep_resumes_without_recomputing_or_losing_a_cell(tmp_path):
     spec = spec_file(tmp_path, GRID_SPEC)
     out = tmp_path / "out"
@@ -313,6 +316,7 @@ def test_sigkilled_sweep_resumes_without_recomputing_or_losing_a_cell(tmp_path):
         assert cell_key(row["scenario"]) == row["key"]
 
 
+@pytest.mark.slow
 def test_failed_cells_are_recorded_and_not_retried(tmp_path):
     high = np.column_stack([np.linspace(0, 5, 50), np.zeros(50), np.full(50, 3.0)])
     np.savetxt(tmp_path / "high.csv", high, delimiter=",")
@@ -332,6 +336,7 @@ def test_failed_cells_are_recorded_and_not_retried(tmp_path):
 # ---------------------------------------------------------------- Dask
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_same_table_as_local_processes(tmp_path):
     distributed = pytest.importorskip("distributed")
     spec = spec_file(tmp_path, RANDOM_SPEC)
@@ -382,6 +387,7 @@ def test_pareto_front_keeps_exactly_the_non_dominated_rows():
     assert energies == sorted(energies)
 
 
+@pytest.mark.slow
 def test_report_lists_best_cells_and_the_pareto_front(tmp_path, capsys):
     spec = spec_file(tmp_path, GRID_SPEC)
     run_sweep(load_sweep_spec(spec), tmp_path / "out", workers=2)

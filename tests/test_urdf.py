@@ -166,6 +166,7 @@ def test_geometry_is_primitives_with_materials(ydf):
 # --- forward kinematics -----------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_pinocchio_and_yourdfpy_agree_on_every_link(fixed_model, ydf):
     rng = np.random.default_rng(20190510)
     order = ydf.actuated_joint_names

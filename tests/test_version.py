@@ -69,6 +69,7 @@ def test_mmqp_version_shows_it(capsys):
     assert capsys.readouterr().out.strip() == f"mmqp {__version__}"
 
 
+@pytest.mark.slow
 def test_every_run_records_it(tmp_path):
     run = simulate(Scenario(distance=0.3, plant="kinematic"))
     assert run.meta["versions"]["mmqp"] == __version__

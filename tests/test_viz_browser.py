@@ -73,6 +73,7 @@ def embedded_commands(html):
     return [umsgpack.unpackb(base64.b64decode(x)) for x in json.loads(match.group(1))]
 
 
+@pytest.mark.slow
 def test_the_exported_two_run_scene_renders_in_chromium(
     chromium, runs, scene, exported, tmp_path, robots
 ):
@@ -123,6 +124,7 @@ def test_the_exported_two_run_scene_renders_in_chromium(
     assert check_render(png, [ABSENT_CYAN]).fractions[ABSENT_CYAN] < 1e-4
 
 
+@pytest.mark.slow
 def test_a_page_that_does_not_render_is_caught(chromium, exported, tmp_path):
     html = exported.read_text(encoding="utf-8")
     start = html.index("<script>\n")  # meshcat's inlined viewer library
@@ -142,6 +144,7 @@ def test_a_page_that_does_not_render_is_caught(chromium, exported, tmp_path):
         page_status(capture(silent, tmp_path / "silent.png", chromium=chromium))
 
 
+@pytest.mark.slow
 def test_the_live_viewer_page_renders_over_its_websocket(chromium, tmp_path):
     run = simulate(Scenario(distance=2.0, plant="kinematic"))
     scene = build_scene([run], SceneOptions(strobe=3, camera="top"))
