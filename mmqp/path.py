@@ -9,23 +9,10 @@ the polyline, a unit tangent, the spatial curvature Γ_xyz and the curvature
 the end effector inside a moving search window, so that progress along the
 path is monotone and never takes a shortcut to another part of the curve.
 
-The module knows nothing about robots.
-
-Where this departs from the printed paper (Acosta Núñez et al. 2019, see
-``paper/ERRATA.md``):
-
-* §4.1.2 / eq. (3): Γ is the **curvature** κ = |ṗ×p̈|/|ṗ|³ in 1/m (the paper
-  calls it "radius of curvature").
-* §4.1.2: the printed first difference ṗ(k) = (p(k−1) − p(k+1))/(2Ts) has a
-  sign slip; the central difference used here is p(k+1) − p(k−1) over the
-  step, so that ζ has the right sign.
-* Ts in the differences: the point set has no time stamps, so the derivatives
-  are taken with respect to the arc length s (ṗ = dp/ds) with non-uniform
-  three-point formulas; Γ then does not depend on how the points are spaced.
-* eq. (14): |ṙ×r̈|³/|ṙ|³ is an exponent slip; Γ_xy = |ṙ×r̈|/|ṙ|³ as in eq. (15).
-* eqs. (14)/(15), ζ: a vector has no sign. ζ_xy is the sign of the z
-  component of ṙ×r̈ (r = [x, y, 0]); ζ_xyz is the sign of (ṗ×p̈)·n for a
-  reference axis n (default +z, the ``reference_axis`` option).
+The points are read and checked by :mod:`mmqp.pointset`, the curvature is
+computed by :mod:`mmqp.curvature` (with where it departs from the printed
+paper) and the windowed search is :mod:`mmqp.nearest`; :class:`Path` is the
+value that holds their results. The module knows nothing about robots.
 """
 
 from __future__ import annotations
@@ -40,7 +27,10 @@ from pathlib import Path as FilePath
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .curvature import SPEED_FLOOR, curvature_profile, unit_axis
 from .errors import ParameterError, PathError
+from .nearest import nearest_in_window, segment_windows
+from .pointset import DUPLICATE_TOLERANCE, MIN_POINTS, checked_points, drop_repeats, read_points
 
 __all__ = [
     "DEFAULT_AHEAD",
@@ -54,14 +44,6 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
-
-MIN_POINTS = 3
-"""Fewest distinct points a path may have (three are needed for a curvature)."""
-
-DUPLICATE_TOLERANCE = 1e-12
-"""Relative tolerance for repeated points: two consecutive points closer than
-``DUPLICATE_TOLERANCE × max(1 m, largest |coordinate|)`` are one point (so
-1e-12 m for a path within a metre of the origin)."""
 
 CLOSED_GAP_FACTOR = 1.5
 """``closed=None`` treats a path as closed when the gap from its last point back
@@ -78,22 +60,6 @@ DEFAULT_BEHIND = 0.1
 
 END_TOLERANCE = 1e-9
 """An open path's end counts as reached within this arc length of it [m]."""
-
-_ROUND_OFF_FACTOR = 64.0
-"""Curvature below ``_ROUND_OFF_FACTOR·ε·scale/(h₋h₊)`` (ε machine epsilon,
-scale the largest |coordinate|) is round-off of collinear points; it is set to
-exactly 0 and its direction ζ to 0."""
-
-_SPEED_FLOOR = 1e-3
-"""|dp/ds| below this (a turn of more than about 179.9° between two chords)
-marks a cusp; the tangent there falls back to the chord ahead, the curvature
-is |d²p/ds²| and the directions are 0."""
-
-_XY_SPEED_FLOOR = 1e-6
-"""|dr/ds| of the floor projection below this (the path runs straight up or
-down) gives Γ_xy = 0 and ζ_xy = 0: the projection stands still there."""
-
-_EPS = float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
@@ -130,144 +96,6 @@ def _readonly(array: NDArray) -> NDArray:
     return array
 
 
-def _fd_weights(offsets: NDArray[np.float64], order: int) -> NDArray[np.float64]:
-    """Finite-difference weights at offset 0 from the Taylor (Vandermonde) system.
-
-    Args:
-        offsets: (m,) parameter offsets of the stencil points from the point
-            where the derivative is wanted [m]; distinct.
-        order: derivative order (< m).
-
-    Returns:
-        (m,) weights w with f^(order)(0) ≈ Σ w_j f(offsets_j), exact for
-        polynomials of degree m − 1.
-    """
-    m = offsets.size
-    powers = np.arange(m)
-    vandermonde = offsets[np.newaxis, :] ** powers[:, np.newaxis]
-    rhs = np.zeros(m)
-    rhs[order] = math.factorial(order)
-    return np.linalg.solve(vandermonde, rhs)
-
-
-def _arc_derivatives(
-    points: NDArray[np.float64], seg: NDArray[np.float64], closed: bool
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """First and second derivatives dp/ds, d²p/ds² at every point.
-
-    Interior points (every point of a closed path, which wraps round) use the
-    non-uniform three-point central formulas with h₋ = s_i − s_{i−1} and
-    h₊ = s_{i+1} − s_i::
-
-        p'  = h₋/(h₊(h₋+h₊))·(p_{i+1} − p_i) − h₊/(h₋(h₋+h₊))·(p_{i−1} − p_i)
-        p'' = 2·[(p_{i−1} − p_i)/(h₋(h₋+h₊)) + (p_{i+1} − p_i)/(h₊(h₋+h₊))]
-
-    The two ends of an open path use one-sided second-order formulas: three
-    points for p' and four points for p'' (three if the path has only three
-    points, then p'' is first-order there).
-
-    Args:
-        points: (N, 3) distinct consecutive points [m].
-        seg: (M,) chord lengths [m]; M = N for a closed path (the last one is
-            the closing chord), N − 1 for an open one.
-        closed: whether the path wraps round.
-
-    Returns:
-        ``(d1, d2, hh)``: (N, 3) dp/ds [-], (N, 3) d²p/ds² [1/m], and (N,) the
-        product of the two step lengths of each stencil [m²] (used for the
-        round-off floor).
-    """
-    if closed:
-        prev = np.roll(points, 1, axis=0)
-        nxt = np.roll(points, -1, axis=0)
-        hm = np.roll(seg, 1)
-        hp = seg
-        cur = points
-    else:
-        prev, cur, nxt = points[:-2], points[1:-1], points[2:]
-        hm, hp = seg[:-1], seg[1:]
-    dm = prev - cur
-    dp = nxt - cur
-    hsum = hm + hp
-    d1_in = (hm / (hp * hsum))[:, None] * dp - (hp / (hm * hsum))[:, None] * dm
-    d2_in = 2.0 * ((1.0 / (hm * hsum))[:, None] * dm + (1.0 / (hp * hsum))[:, None] * dp)
-    if closed:
-        return d1_in, d2_in, hm * hp
-
-    n = points.shape[0]
-    d1 = np.empty_like(points)
-    d2 = np.empty_like(points)
-    hh = np.empty(n)
-    d1[1:-1], d2[1:-1], hh[1:-1] = d1_in, d2_in, hm * hp
-    s = np.concatenate(([0.0], np.cumsum(seg)))
-    n2 = min(4, n)
-    for end, idx in (("start", np.arange(n2)), ("end", np.arange(n - 1, n - 1 - n2, -1))):
-        offsets = s[idx] - s[idx[0]]
-        w1 = _fd_weights(offsets[:3], 1)
-        w2 = _fd_weights(offsets, 2)
-        rel = points[idx] - points[idx[0]]
-        row = 0 if end == "start" else n - 1
-        d1[row] = w1 @ rel[:3]
-        d2[row] = w2 @ rel
-        hh[row] = abs(offsets[1]) * abs(offsets[2] - offsets[1])
-    return d1, d2, hh
-
-
-def _is_number(field: str) -> bool:
-    """Whether a text field parses as a float."""
-    try:
-        float(field)
-    except ValueError:
-        return False
-    return True
-
-
-def _parse_text(file: FilePath) -> NDArray[np.float64]:
-    """Read x, y, z columns from a CSV or whitespace-separated text file.
-
-    Blank lines and lines starting with ``#`` are skipped; the first other line
-    may be a header (it is skipped if none of its fields is a number, so that a
-    malformed first row of numbers is reported, not taken for a header).
-
-    Args:
-        file: text file to read.
-
-    Returns:
-        (N, 3) points [m].
-
-    Raises:
-        PathError: the file cannot be read or a line is not three numbers.
-    """
-    try:
-        text = file.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PathError(f"cannot read path file '{file}': {exc}") from exc
-    rows: list[list[float]] = []
-    header_allowed = True
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        fields = [f.strip() for f in line.split(",")] if "," in line else line.split()
-        try:
-            if len(fields) != 3:
-                raise ValueError(f"{len(fields)} columns")
-            values = [float(f) for f in fields]
-        except ValueError as exc:
-            if header_allowed and not any(_is_number(f) for f in fields):
-                header_allowed = False
-                continue
-            raise PathError(
-                f"path file '{file}' line {lineno}: cannot parse {line!r} ({exc}); "
-                "expected three numbers x, y, z [m] separated by commas or whitespace"
-            ) from exc
-        header_allowed = False
-        rows.append(values)
-    if not rows:
-        raise PathError(f"path file '{file}' holds no rows of three numbers x, y, z [m]")
-    return np.asarray(rows, dtype=float)
-
-
 class Path:
     """An immutable 3D path: an ordered point set with arc length and curvature.
 
@@ -277,21 +105,9 @@ class Path:
     The polyline through the points is the path: the arc length ``s`` is the
     sum of chord lengths and :meth:`sample` interpolates linearly between
     points. Tangent, curvature and direction are computed once per point with
-    central differences over the arc length (see the module docstring for the
-    formulas and where they depart from the printed paper):
-
-    * Γ_xyz = |p'×p''|/|p'|³ and Γ_xy = |x'y'' − y'x''|/(x'² + y'²)^{3/2} [1/m]
-      (the second is the curvature of the floor projection r = [x, y, 0]);
-    * ζ_xyz = sign((p'×p'')·n) with n the unit ``reference_axis`` (default +z),
-      ζ_xy = sign(x'y'' − y'x'') (the z component of r'×r'');
-    * closed paths wrap round; the two ends of an open path use one-sided
-      second-order differences (three points for p', four for p'');
-    * curvature at the round-off level of collinear points
-      (< 64·ε·scale/(h₋h₊)) is exactly 0, and ζ is 0 there;
-    * where the floor projection stands still (|r'| < 1e-6) Γ_xy = 0, ζ_xy = 0;
-    * at a cusp (the path turns back on itself, |p'| < 1e-3) a warning is
-      logged, the tangent is the chord ahead, Γ = |p''| (large but finite,
-      about 2/h at a reversal) and ζ = 0.
+    central differences over the arc length by
+    :func:`mmqp.curvature.curvature_profile` (formulas, round-off floors and
+    cusps there); at a cusp (the path turns back on itself) a warning is logged.
 
     Validation: the points must be an (N, 3) array of finite numbers;
     consecutive points closer than ``DUPLICATE_TOLERANCE × max(1 m, largest
@@ -332,11 +148,7 @@ class Path:
         "_seg_vec",
         "_table",
         "_tangent",
-        "_win_a",
-        "_win_d",
-        "_win_inv2",
-        "_win_len",
-        "_win_start",
+        "_windows",
     )
 
     def __init__(
@@ -350,21 +162,10 @@ class Path:
         pts, repeats_first = self._validated_points(points, closed)
         if repeats_first:
             closed = True
-        n = pts.shape[0]
-        closing = float(np.linalg.norm(pts[0] - pts[-1]))
-        chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        if closed is None:
-            closed = bool(closing <= CLOSED_GAP_FACTOR * float(np.median(chords)))
-        closed = bool(closed)
-        axis = self._validated_axis(reference_axis)
-
-        seg = np.append(chords, closing) if closed else chords
-        s = np.concatenate(([0.0], np.cumsum(chords)))
-        length = float(s[-1] + closing) if closed else float(s[-1])
-
-        d1, d2, hh = _arc_derivatives(pts, seg, closed)
-        speed = np.linalg.norm(d1, axis=1)
-        cusp = speed < _SPEED_FLOOR
+        closed, seg, s, length = self._arc_lengths(pts, closed)
+        axis = unit_axis(reference_axis)
+        profile = curvature_profile(pts, seg, closed, axis)
+        cusp = profile.cusp
         if np.any(cusp):
             logger.warning(
                 "path %r turns back on itself at %d point(s) (first at index %d): the "
@@ -373,94 +174,77 @@ class Path:
                 int(cusp.sum()),
                 int(np.flatnonzero(cusp)[0]),
             )
-        speed_safe = np.maximum(speed, _SPEED_FLOOR)
-        scale = max(1.0, float(np.max(np.abs(pts))))
-        noise = _ROUND_OFF_FACTOR * _EPS * scale / hh  # round-off level of |p''| [1/m]
-
-        ahead_chord = np.empty_like(pts)
-        ahead_chord[:-1] = np.diff(pts, axis=0)
-        ahead_chord[-1] = (pts[0] - pts[-1]) if closed else (pts[-1] - pts[-2])
-        ahead_chord /= np.linalg.norm(ahead_chord, axis=1)[:, None]
-        tangent = np.where(cusp[:, None], ahead_chord, d1 / speed_safe[:, None])
-
-        cross = np.cross(d1, d2)
-        cross_norm = np.linalg.norm(cross, axis=1)
-        bent = cross_norm > speed_safe * noise
-        curvature = np.where(bent, cross_norm / speed_safe**3, 0.0)
-        along_axis = cross @ axis
-        direction = np.where(
-            bent & (np.abs(along_axis) > speed_safe * noise), np.sign(along_axis), 0.0
-        ).astype(np.int64)
-
-        speed_xy = np.hypot(d1[:, 0], d1[:, 1])
-        cross_z = cross[:, 2]
-        bent_xy = (speed_xy >= _XY_SPEED_FLOOR) & (np.abs(cross_z) > speed_xy * noise)
-        speed_xy_safe = np.maximum(speed_xy, _XY_SPEED_FLOOR)
-        curvature_xy = np.where(bent_xy, np.abs(cross_z) / speed_xy_safe**3, 0.0)
-        direction_xy = np.where(bent_xy, np.sign(cross_z), 0.0).astype(np.int64)
-
-        # At a cusp p' vanishes and so does p'×p''; |p''| (the curvature of a
-        # unit-speed curve, about 2/h at a reversal) is the large finite value.
-        curvature = np.where(cusp, np.linalg.norm(d2, axis=1), curvature)
-        curvature_xy = np.where(cusp, np.hypot(d2[:, 0], d2[:, 1]), curvature_xy)
-        direction[cusp] = 0
-        direction_xy[cusp] = 0
-
         self._points = _readonly(pts)
         self._closed = closed
         self._name = str(name)
         self._ref_axis = _readonly(axis)
         self._s = _readonly(s)
         self._length = length
-        self._tangent = _readonly(tangent)
-        self._curv = _readonly(curvature)
-        self._curv_xy = _readonly(curvature_xy)
-        self._dir = _readonly(direction)
-        self._dir_xy = _readonly(direction_xy)
+        self._tangent = _readonly(profile.tangent)
+        self._curv = _readonly(profile.curvature)
+        self._curv_xy = _readonly(profile.curvature_xy)
+        self._dir = _readonly(profile.direction)
+        self._dir_xy = _readonly(profile.direction_xy)
+        self._build_segments(seg)
 
-        # Segment tables for sample() and nearest(). Segment j runs from node j to
-        # node j + 1 ("extended" arrays repeat the first point after the last one
-        # of a closed path). For a closed path the segment arrays of nearest()
-        # hold two laps, so that a window crossing the lap boundary is one slice.
+    @staticmethod
+    def _arc_lengths(
+        pts: NDArray[np.float64], closed: bool | None
+    ) -> tuple[bool, NDArray[np.float64], NDArray[np.float64], float]:
+        """Decide closedness and measure the polyline.
+
+        Args:
+            pts: (N, 3) distinct consecutive points [m].
+            closed: True, False, or None to detect a loop (see :class:`Path`).
+
+        Returns:
+            ``(closed, seg, s, length)``: whether the path is a loop, the (M,)
+            chord lengths (M = N with the closing chord, else N − 1) [m], the
+            (N,) arc length at each point [m] and the length [m].
+        """
+        closing = float(np.linalg.norm(pts[0] - pts[-1]))
+        chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if closed is None:
+            closed = bool(closing <= CLOSED_GAP_FACTOR * float(np.median(chords)))
+        closed = bool(closed)
+        seg = np.append(chords, closing) if closed else chords
+        s = np.concatenate(([0.0], np.cumsum(chords)))
+        length = float(s[-1] + closing) if closed else float(s[-1])
+        return closed, seg, s, length
+
+    def _build_segments(self, seg: NDArray[np.float64]) -> None:
+        """Build the segment tables of :meth:`sample`, :meth:`nearest` and :meth:`resampled`.
+
+        Segment j runs from node j to node j + 1 ("extended" arrays repeat the
+        first point after the last one of a closed path).
+
+        Args:
+            seg: (M,) chord lengths [m], as from :meth:`_arc_lengths`.
+        """
+        closed, length = self._closed, self._length
         wrap = (lambda a: np.concatenate((a, a[:1]))) if closed else (lambda a: a)
-        pts_ext = wrap(pts)
-        knots = np.append(s, length) if closed else s.copy()
+        pts_ext = wrap(self._points)
+        knots = np.append(self._s, length) if closed else self._s.copy()
         seg_vec = np.diff(pts_ext, axis=0)
-        self._n_seg = n if closed else n - 1
+        self._n_seg = len(self) if closed else len(self) - 1
         self._pts_ext = _readonly(pts_ext)
         self._knots = _readonly(knots)
         self._knot_list = tuple(knots.tolist())  # bisect on a tuple beats np.searchsorted
         self._seg = _readonly(seg.copy())
         self._seg_vec = _readonly(seg_vec)
-        laps = 2 if closed else 1
-        self._win_start = _readonly(np.concatenate([knots[:-1] + k * length for k in range(laps)]))
-        self._win_a = _readonly(np.tile(pts_ext[:-1], (laps, 1)))
-        self._win_d = _readonly(np.tile(seg_vec, (laps, 1)))
-        self._win_len = _readonly(np.tile(seg, laps))
-        self._win_inv2 = _readonly(1.0 / self._win_len**2)
+        self._windows = segment_windows(pts_ext, seg_vec, knots, seg, closed)
         # One row per segment of the values sample() interpolates, so that a
         # sample costs one row lookup: point, chord, tangent at both ends,
         # curvature, Γ_xy and ζ at both ends, start s and length.
-        tan_ext, k_ext, kxy_ext = wrap(tangent), wrap(curvature), wrap(curvature_xy)
-        z_ext, zxy_ext = wrap(direction), wrap(direction_xy)
+        ends = [
+            (column[:-1], column[1:])
+            for column in map(
+                wrap, (self._tangent, self._curv, self._curv_xy, self._dir, self._dir_xy)
+            )
+        ]
         self._table = _readonly(
             np.column_stack(
-                (
-                    pts_ext[:-1],
-                    seg_vec,
-                    tan_ext[:-1],
-                    tan_ext[1:],
-                    k_ext[:-1],
-                    k_ext[1:],
-                    kxy_ext[:-1],
-                    kxy_ext[1:],
-                    z_ext[:-1],
-                    z_ext[1:],
-                    zxy_ext[:-1],
-                    zxy_ext[1:],
-                    knots[:-1],
-                    seg,
-                )
+                (pts_ext[:-1], seg_vec, *(part for pair in ends for part in pair), knots[:-1], seg)
             )
         )
 
@@ -502,9 +286,8 @@ class Path:
     ) -> Path:
         """Load a path from a ``.npy`` file or a CSV / whitespace-separated text file.
 
-        A ``.npy`` file holds an (N, 3) array. Any other file is text: three
-        numeric columns x, y, z [m] separated by commas or whitespace, an
-        optional one-line header, blank lines and ``#`` comment lines ignored.
+        The formats are those of :func:`mmqp.pointset.read_points`: an (N, 3)
+        array, or three columns x, y, z [m] with an optional header line.
 
         Args:
             path: the file.
@@ -520,23 +303,7 @@ class Path:
                 names the file and line), or holds unusable points.
         """
         file = FilePath(path)
-        if not file.is_file():
-            raise PathError(
-                f"path file '{file}' does not exist or is not a file (expected a .npy file with an "
-                "(N, 3) array or a CSV/text file with columns x, y, z [m])"
-            )
-        if file.suffix.lower() == ".npy":
-            try:
-                data = np.load(file, allow_pickle=False)
-            except (OSError, ValueError) as exc:
-                raise PathError(f"cannot read path file '{file}' as .npy: {exc}") from exc
-            if data.ndim != 2 or data.shape[1] != 3:
-                raise PathError(
-                    f"path file '{file}' holds an array of shape {data.shape}; "
-                    "expected an (N, 3) array of x, y, z [m]"
-                )
-        else:
-            data = _parse_text(file)
+        data = read_points(file)
         try:
             return cls(
                 data,
@@ -558,33 +325,9 @@ class Path:
             consecutive points, and whether a last point repeating the first was
             dropped (the path is then closed).
         """
-        try:
-            pts = np.array(points, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise PathError(
-                f"points must be an (N, 3) array of numbers x, y, z [m]; got "
-                f"{type(points).__name__} that is not numeric ({exc})"
-            ) from exc
-        if pts.ndim != 2 or pts.shape[1] != 3:
-            raise PathError(f"points must be an (N, 3) array of x, y, z [m]; got shape {pts.shape}")
-        finite = np.isfinite(pts).all(axis=1)
-        if not finite.all():
-            row = int(np.flatnonzero(~finite)[0])
-            kind = "NaN" if np.isnan(pts[row]).any() else "inf"
-            raise PathError(
-                f"points[{row}] = {pts[row].tolist()} contains {kind}; every coordinate "
-                "must be a finite number [m]"
-            )
+        pts = checked_points(points)
         n_given = pts.shape[0]
-        if n_given == 0:
-            raise PathError(f"a path needs at least {MIN_POINTS} distinct points; got 0")
-        tol = DUPLICATE_TOLERANCE * max(1.0, float(np.max(np.abs(pts))))
-        while pts.shape[0] > 1:
-            keep = np.concatenate(([True], np.linalg.norm(np.diff(pts, axis=0), axis=1) >= tol))
-            if keep.all():
-                break
-            pts = pts[keep]
-        n_dropped = n_given - pts.shape[0]
+        pts, n_dropped, tol, repeats_first = drop_repeats(pts, closed)
         if n_dropped:
             logger.warning(
                 "dropped %d repeated consecutive point(s) (closer than %.3g m to the point "
@@ -593,33 +336,14 @@ class Path:
                 tol,
                 n_given,
             )
-        repeats_first = bool(
-            closed is not False and pts.shape[0] > 1 and np.linalg.norm(pts[-1] - pts[0]) < tol
-        )
         if repeats_first:
             logger.info("last point repeats the first: dropped it and closed the path")
-            pts = pts[:-1]
         if pts.shape[0] < MIN_POINTS:
             extra = f" after dropping {n_dropped} repeated point(s)" if n_dropped else ""
             raise PathError(
                 f"a path needs at least {MIN_POINTS} distinct points; got {pts.shape[0]}{extra}"
             )
         return pts, repeats_first
-
-    @staticmethod
-    def _validated_axis(reference_axis: ArrayLike) -> NDArray[np.float64]:
-        """Return the unit reference axis, or raise PathError."""
-        try:
-            axis = np.array(reference_axis, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise PathError(
-                f"reference_axis must be a (3,) non-zero vector; got {reference_axis!r}"
-            ) from exc
-        if axis.shape != (3,) or not np.isfinite(axis).all() or np.linalg.norm(axis) == 0.0:
-            raise PathError(
-                f"reference_axis must be a (3,) finite non-zero vector; got {axis.tolist()}"
-            )
-        return axis / np.linalg.norm(axis)
 
     # ---------------------------------------------------------------- properties
 
@@ -733,7 +457,7 @@ class Path:
         f = min(max((u - s0) / seg, 0.0), 1.0)
         tx, ty, tz = ax + f * (bx - ax), ay + f * (by - ay), az + f * (bz - az)
         norm = math.sqrt(tx * tx + ty * ty + tz * tz)
-        if norm < _SPEED_FLOOR:  # tangents of the two ends nearly opposite
+        if norm < SPEED_FLOOR:  # tangents of the two ends nearly opposite
             tx, ty, tz, norm = dx, dy, dz, seg
         near_end = f >= 0.5
         return PathSample(
@@ -794,7 +518,7 @@ class Path:
                 f"search window lengths must be finite and >= 0 m; got ahead={ahead}, "
                 f"behind={behind}"
             )
-        length, m = self._length, self._n_seg
+        length = self._length
         if self._closed:
             lo, hi = s_prev - behind, s_prev + ahead
         else:
@@ -803,29 +527,9 @@ class Path:
         _, u_lo, lap_lo = self._wrap(lo)
         _, u_hi, lap_hi = self._wrap(hi)
         first = self._segment_index(u_lo)
-        last = (lap_hi - lap_lo) * m + self._segment_index(u_hi)
+        last = (lap_hi - lap_lo) * self._n_seg + self._segment_index(u_hi)
         offset = lap_lo * length  # unwrapped s of the start of the lap of `lo`
-        if last < self._win_len.shape[0]:
-            window = slice(first, last + 1)  # the usual case: views, no copies
-        else:  # window longer than a lap: index round the loop
-            g = np.arange(first, last + 1)
-            window = g % m
-            offset = offset + (g // m) * length  # win_start[j] = knots[j] for j < m
-        start = self._win_start[window] + offset
-        seg = self._win_len[window]
-        d = self._win_d[window]
-        rel = hv - self._win_a[window]
-        t = np.einsum("ij,ij->i", rel, d) * self._win_inv2[window]
-        np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)
-        # only the two end segments of the window are cut by it
-        t[0] = max(t[0], (lo - start[0]) / seg[0])
-        t[-1] = min(t[-1], (hi - start[-1]) / seg[-1])
-        off = rel - t[:, None] * d
-        dist2 = np.einsum("ij,ij->i", off, off)
-        k = int(np.argmin(dist2))
-        if not math.isfinite(dist2[k]):
-            raise ParameterError(f"h must be a finite (3,) point [m]; got {hv.tolist()}")
-        s_best = float(start[k] + t[k] * seg[k])
+        s_best = nearest_in_window(self._windows, hv, first, last, offset, lo, hi)
         result = max(s_best, s_prev)
         return result if self._closed else min(result, length)
 

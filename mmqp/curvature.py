@@ -1,0 +1,254 @@
+"""Curvature of a point set: arc-length differences, tangent, Γ and ζ at every point.
+
+:func:`arc_derivatives` takes p' = dp/ds and p'' = d²p/ds² along the arc
+length s of the polyline; :func:`curvature_profile` turns them into what a
+:class:`mmqp.path.Path` stores per point:
+
+* Γ_xyz = |p'×p''|/|p'|³ and Γ_xy = |x'y'' − y'x''|/(x'² + y'²)^{3/2} [1/m]
+  (the second is the curvature of the floor projection r = [x, y, 0]);
+* ζ_xyz = sign((p'×p'')·n) for a unit reference axis n, ζ_xy = sign(x'y'' − y'x'');
+* curvature at the round-off level of collinear points is exactly 0, and ζ is
+  0 there (:data:`ROUND_OFF_FACTOR`);
+* where the floor projection stands still Γ_xy = 0, ζ_xy = 0 (:data:`XY_SPEED_FLOOR`);
+* at a cusp (:data:`SPEED_FLOOR`) the tangent is the chord ahead, Γ = |p''| and ζ = 0.
+
+The module knows nothing about paths as values, only about arrays of points.
+
+Where this departs from the printed paper (Acosta Núñez et al. 2019, see
+``paper/ERRATA.md``):
+
+* §4.1.2 / eq. (3): Γ is the **curvature** κ = |ṗ×p̈|/|ṗ|³ in 1/m (the paper
+  calls it "radius of curvature").
+* §4.1.2: the printed first difference ṗ(k) = (p(k−1) − p(k+1))/(2Ts) has a
+  sign slip; the central difference used here is p(k+1) − p(k−1) over the
+  step, so that ζ has the right sign.
+* Ts in the differences: the point set has no time stamps, so the derivatives
+  are taken with respect to the arc length s (ṗ = dp/ds) with non-uniform
+  three-point formulas; Γ then does not depend on how the points are spaced.
+* eq. (14): |ṙ×r̈|³/|ṙ|³ is an exponent slip; Γ_xy = |ṙ×r̈|/|ṙ|³ as in eq. (15).
+* eqs. (14)/(15), ζ: a vector has no sign. ζ_xy is the sign of the z
+  component of ṙ×r̈ (r = [x, y, 0]); ζ_xyz is the sign of (ṗ×p̈)·n for a
+  reference axis n (default +z, the ``reference_axis`` option).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import PathError
+
+__all__ = [
+    "ROUND_OFF_FACTOR",
+    "SPEED_FLOOR",
+    "XY_SPEED_FLOOR",
+    "CurvatureProfile",
+    "arc_derivatives",
+    "curvature_profile",
+    "fd_weights",
+    "unit_axis",
+]
+
+ROUND_OFF_FACTOR = 64.0
+"""Curvature below ``ROUND_OFF_FACTOR·ε·scale/(h₋h₊)`` (ε machine epsilon,
+scale the largest |coordinate|) is round-off of collinear points; it is set to
+exactly 0 and its direction ζ to 0."""
+
+SPEED_FLOOR = 1e-3
+"""|dp/ds| below this (a turn of more than about 179.9° between two chords)
+marks a cusp; the tangent there falls back to the chord ahead, the curvature
+is |d²p/ds²| and the directions are 0."""
+
+XY_SPEED_FLOOR = 1e-6
+"""|dr/ds| of the floor projection below this (the path runs straight up or
+down) gives Γ_xy = 0 and ζ_xy = 0: the projection stands still there."""
+
+_EPS = float(np.finfo(float).eps)
+
+#: Most points of the one-sided stencil of p'' at an open end.
+_END_STENCIL = 4
+
+
+class CurvatureProfile(NamedTuple):
+    """Tangent, curvature and direction of curvature at every point of a point set.
+
+    Attributes:
+        tangent: (N, 3) unit tangent dp/ds.
+        curvature: (N,) spatial curvature Γ_xyz [1/m].
+        curvature_xy: (N,) curvature Γ_xy of the floor projection [1/m].
+        direction: (N,) ζ_xyz ∈ {−1, 0, +1} (int64).
+        direction_xy: (N,) ζ_xy ∈ {−1, 0, +1} (int64).
+        cusp: (N,) True where the path turns back on itself (|p'| < :data:`SPEED_FLOOR`).
+    """
+
+    tangent: NDArray[np.float64]
+    curvature: NDArray[np.float64]
+    curvature_xy: NDArray[np.float64]
+    direction: NDArray[np.int64]
+    direction_xy: NDArray[np.int64]
+    cusp: NDArray[np.bool_]
+
+
+def fd_weights(offsets: NDArray[np.float64], order: int) -> NDArray[np.float64]:
+    """Finite-difference weights at offset 0 from the Taylor (Vandermonde) system.
+
+    Args:
+        offsets: (m,) parameter offsets of the stencil points from the point
+            where the derivative is wanted [m]; distinct.
+        order: derivative order (< m).
+
+    Returns:
+        (m,) weights w with f^(order)(0) ≈ Σ w_j f(offsets_j), exact for
+        polynomials of degree m − 1.
+    """
+    m = offsets.size
+    powers = np.arange(m)
+    vandermonde = offsets[np.newaxis, :] ** powers[:, np.newaxis]
+    rhs = np.zeros(m)
+    rhs[order] = math.factorial(order)
+    return np.linalg.solve(vandermonde, rhs)
+
+
+def arc_derivatives(
+    points: NDArray[np.float64], seg: NDArray[np.float64], closed: bool
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """First and second derivatives dp/ds, d²p/ds² at every point.
+
+    Interior points (every point of a closed path, which wraps round) use the
+    non-uniform three-point central formulas with h₋ = s_i − s_{i−1} and
+    h₊ = s_{i+1} − s_i::
+
+        p'  = h₋/(h₊(h₋+h₊))·(p_{i+1} − p_i) − h₊/(h₋(h₋+h₊))·(p_{i−1} − p_i)
+        p'' = 2·[(p_{i−1} − p_i)/(h₋(h₋+h₊)) + (p_{i+1} − p_i)/(h₊(h₋+h₊))]
+
+    The two ends of an open path use one-sided second-order formulas: three
+    points for p' and four points for p'' (three if the path has only three
+    points, then p'' is first-order there).
+
+    Args:
+        points: (N, 3) distinct consecutive points [m].
+        seg: (M,) chord lengths [m]; M = N for a closed path (the last one is
+            the closing chord), N − 1 for an open one.
+        closed: whether the path wraps round.
+
+    Returns:
+        ``(d1, d2, hh)``: (N, 3) dp/ds [-], (N, 3) d²p/ds² [1/m], and (N,) the
+        product of the two step lengths of each stencil [m²] (used for the
+        round-off floor).
+    """
+    if closed:
+        prev = np.roll(points, 1, axis=0)
+        nxt = np.roll(points, -1, axis=0)
+        hm = np.roll(seg, 1)
+        hp = seg
+        cur = points
+    else:
+        prev, cur, nxt = points[:-2], points[1:-1], points[2:]
+        hm, hp = seg[:-1], seg[1:]
+    dm = prev - cur
+    dp = nxt - cur
+    hsum = hm + hp
+    d1_in = (hm / (hp * hsum))[:, None] * dp - (hp / (hm * hsum))[:, None] * dm
+    d2_in = 2.0 * ((1.0 / (hm * hsum))[:, None] * dm + (1.0 / (hp * hsum))[:, None] * dp)
+    if closed:
+        return d1_in, d2_in, hm * hp
+
+    n = points.shape[0]
+    d1 = np.empty_like(points)
+    d2 = np.empty_like(points)
+    hh = np.empty(n)
+    d1[1:-1], d2[1:-1], hh[1:-1] = d1_in, d2_in, hm * hp
+    s = np.concatenate(([0.0], np.cumsum(seg)))
+    n2 = min(_END_STENCIL, n)
+    for end, idx in (("start", np.arange(n2)), ("end", np.arange(n - 1, n - 1 - n2, -1))):
+        offsets = s[idx] - s[idx[0]]
+        w1 = fd_weights(offsets[:3], 1)
+        w2 = fd_weights(offsets, 2)
+        rel = points[idx] - points[idx[0]]
+        row = 0 if end == "start" else n - 1
+        d1[row] = w1 @ rel[:3]
+        d2[row] = w2 @ rel
+        hh[row] = abs(offsets[1]) * abs(offsets[2] - offsets[1])
+    return d1, d2, hh
+
+
+def unit_axis(reference_axis: ArrayLike) -> NDArray[np.float64]:
+    """Return the (3,) unit reference axis n of ζ_xyz = sign((p'×p'')·n).
+
+    Raises:
+        PathError: not a (3,) finite non-zero vector.
+    """
+    try:
+        axis = np.array(reference_axis, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PathError(
+            f"reference_axis must be a (3,) non-zero vector; got {reference_axis!r}"
+        ) from exc
+    if axis.shape != (3,) or not np.isfinite(axis).all() or np.linalg.norm(axis) == 0.0:
+        raise PathError(
+            f"reference_axis must be a (3,) finite non-zero vector; got {axis.tolist()}"
+        )
+    return axis / np.linalg.norm(axis)
+
+
+def _ahead_chords(points: NDArray[np.float64], closed: bool) -> NDArray[np.float64]:
+    """(N, 3) unit chord from each point to the next (the last open one: the chord before)."""
+    chord = np.empty_like(points)
+    chord[:-1] = np.diff(points, axis=0)
+    chord[-1] = (points[0] - points[-1]) if closed else (points[-1] - points[-2])
+    chord /= np.linalg.norm(chord, axis=1)[:, None]
+    return chord
+
+
+def curvature_profile(
+    points: NDArray[np.float64],
+    seg: NDArray[np.float64],
+    closed: bool,
+    axis: NDArray[np.float64],
+) -> CurvatureProfile:
+    """Tangent, Γ_xyz, Γ_xy, ζ_xyz and ζ_xy at every point (the module docstring).
+
+    Args:
+        points: (N, 3) distinct consecutive points [m].
+        seg: (M,) chord lengths [m], as for :func:`arc_derivatives`.
+        closed: whether the path wraps round.
+        axis: (3,) unit reference axis n of ζ_xyz.
+
+    Returns:
+        The profile; the caller reports the cusps (``profile.cusp``).
+    """
+    d1, d2, hh = arc_derivatives(points, seg, closed)
+    speed = np.linalg.norm(d1, axis=1)
+    cusp = speed < SPEED_FLOOR
+    speed_safe = np.maximum(speed, SPEED_FLOOR)
+    scale = max(1.0, float(np.max(np.abs(points))))
+    noise = ROUND_OFF_FACTOR * _EPS * scale / hh  # round-off level of |p''| [1/m]
+
+    tangent = np.where(cusp[:, None], _ahead_chords(points, closed), d1 / speed_safe[:, None])
+
+    cross = np.cross(d1, d2)
+    cross_norm = np.linalg.norm(cross, axis=1)
+    bent = cross_norm > speed_safe * noise
+    curvature = np.where(bent, cross_norm / speed_safe**3, 0.0)
+    along_axis = cross @ axis
+    direction = np.where(
+        bent & (np.abs(along_axis) > speed_safe * noise), np.sign(along_axis), 0.0
+    ).astype(np.int64)
+
+    speed_xy = np.hypot(d1[:, 0], d1[:, 1])
+    cross_z = cross[:, 2]
+    bent_xy = (speed_xy >= XY_SPEED_FLOOR) & (np.abs(cross_z) > speed_xy * noise)
+    speed_xy_safe = np.maximum(speed_xy, XY_SPEED_FLOOR)
+    curvature_xy = np.where(bent_xy, np.abs(cross_z) / speed_xy_safe**3, 0.0)
+    direction_xy = np.where(bent_xy, np.sign(cross_z), 0.0).astype(np.int64)
+
+    # At a cusp p' vanishes and so does p'×p''; |p''| (the curvature of a
+    # unit-speed curve, about 2/h at a reversal) is the large finite value.
+    curvature = np.where(cusp, np.linalg.norm(d2, axis=1), curvature)
+    curvature_xy = np.where(cusp, np.hypot(d2[:, 0], d2[:, 1]), curvature_xy)
+    direction[cusp] = 0
+    direction_xy[cusp] = 0
+    return CurvatureProfile(tangent, curvature, curvature_xy, direction, direction_xy, cusp)

@@ -1,0 +1,213 @@
+"""The point set of a path: read from a file, checked, repeated points dropped.
+
+:func:`read_points` returns the (N, 3) points x, y, z [m] of a ``.npy`` file or
+a CSV / whitespace-separated text file as they are written;
+:func:`checked_points` checks an array of them (shape, finite numbers) and
+:func:`drop_repeats` drops repeated consecutive points and a last point that
+repeats the first. :class:`mmqp.path.Path` builds on them (and logs what was
+dropped). Every failure is a :class:`~mmqp.errors.PathError`, naming the file
+(and the line, for text) or the offending row.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path as FilePath
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import PathError
+
+__all__ = [
+    "DUPLICATE_TOLERANCE",
+    "MIN_POINTS",
+    "NPY_SUFFIX",
+    "Repeats",
+    "checked_points",
+    "drop_repeats",
+    "read_points",
+]
+
+MIN_POINTS = 3
+"""Fewest distinct points a path may have (three are needed for a curvature)."""
+
+DUPLICATE_TOLERANCE = 1e-12
+"""Relative tolerance for repeated points: two consecutive points closer than
+``DUPLICATE_TOLERANCE × max(1 m, largest |coordinate|)`` are one point (so
+1e-12 m for a path within a metre of the origin)."""
+
+#: File suffix read as a NumPy array (any other file is read as text).
+NPY_SUFFIX = ".npy"
+
+#: Columns of a point file: x, y, z [m].
+COLUMNS = 3
+
+
+def _is_number(field: str) -> bool:
+    """Whether a text field parses as a float."""
+    try:
+        float(field)
+    except ValueError:
+        return False
+    return True
+
+
+def _parse_text(file: FilePath) -> NDArray[np.float64]:
+    """Read x, y, z columns from a CSV or whitespace-separated text file.
+
+    Blank lines and lines starting with ``#`` are skipped; the first other line
+    may be a header (it is skipped if none of its fields is a number, so that a
+    malformed first row of numbers is reported, not taken for a header).
+
+    Args:
+        file: text file to read.
+
+    Returns:
+        (N, 3) points [m].
+
+    Raises:
+        PathError: the file cannot be read or a line is not three numbers.
+    """
+    try:
+        text = file.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PathError(f"cannot read path file '{file}': {exc}") from exc
+    rows: list[list[float]] = []
+    header_allowed = True
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        fields = [f.strip() for f in line.split(",")] if "," in line else line.split()
+        try:
+            if len(fields) != COLUMNS:
+                raise ValueError(f"{len(fields)} columns")
+            values = [float(f) for f in fields]
+        except ValueError as exc:
+            if header_allowed and not any(_is_number(f) for f in fields):
+                header_allowed = False
+                continue
+            raise PathError(
+                f"path file '{file}' line {lineno}: cannot parse {line!r} ({exc}); "
+                "expected three numbers x, y, z [m] separated by commas or whitespace"
+            ) from exc
+        header_allowed = False
+        rows.append(values)
+    if not rows:
+        raise PathError(f"path file '{file}' holds no rows of three numbers x, y, z [m]")
+    return np.asarray(rows, dtype=float)
+
+
+def _load_npy(file: FilePath) -> NDArray[np.float64]:
+    """Read the (N, 3) array of a ``.npy`` file (no pickles)."""
+    try:
+        data = np.load(file, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise PathError(f"cannot read path file '{file}' as .npy: {exc}") from exc
+    if data.ndim != 2 or data.shape[1] != COLUMNS:
+        raise PathError(
+            f"path file '{file}' holds an array of shape {data.shape}; "
+            "expected an (N, 3) array of x, y, z [m]"
+        )
+    return data
+
+
+def read_points(file: FilePath) -> NDArray[np.float64]:
+    """Read the points of a ``.npy`` file or a CSV / whitespace-separated text file.
+
+    A ``.npy`` file holds an (N, 3) array. Any other file is text: three
+    numeric columns x, y, z [m] separated by commas or whitespace, an optional
+    one-line header, blank lines and ``#`` comment lines ignored.
+
+    Args:
+        file: The file.
+
+    Returns:
+        (N, 3) points x, y, z [m], not yet validated as a path.
+
+    Raises:
+        PathError: the file does not exist or cannot be parsed (the message
+            names the file and line).
+    """
+    if not file.is_file():
+        raise PathError(
+            f"path file '{file}' does not exist or is not a file (expected a .npy file with an "
+            "(N, 3) array or a CSV/text file with columns x, y, z [m])"
+        )
+    if file.suffix.lower() == NPY_SUFFIX:
+        return _load_npy(file)
+    return _parse_text(file)
+
+
+def checked_points(points: ArrayLike) -> NDArray[np.float64]:
+    """Return a fresh (N, 3) float copy of ``points`` (N ≥ 1) after checking it.
+
+    Raises:
+        PathError: not numeric, not (N, 3), a NaN or inf coordinate (the message
+            names the first bad row), or no point at all.
+    """
+    try:
+        pts = np.array(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PathError(
+            f"points must be an (N, 3) array of numbers x, y, z [m]; got "
+            f"{type(points).__name__} that is not numeric ({exc})"
+        ) from exc
+    if pts.ndim != 2 or pts.shape[1] != COLUMNS:
+        raise PathError(f"points must be an (N, 3) array of x, y, z [m]; got shape {pts.shape}")
+    finite = np.isfinite(pts).all(axis=1)
+    if not finite.all():
+        row = int(np.flatnonzero(~finite)[0])
+        kind = "NaN" if np.isnan(pts[row]).any() else "inf"
+        raise PathError(
+            f"points[{row}] = {pts[row].tolist()} contains {kind}; every coordinate "
+            "must be a finite number [m]"
+        )
+    if pts.shape[0] == 0:
+        raise PathError(f"a path needs at least {MIN_POINTS} distinct points; got 0")
+    return pts
+
+
+class Repeats(NamedTuple):
+    """A point set with its repeated points dropped (see :func:`drop_repeats`).
+
+    Attributes:
+        points: (N, 3) distinct consecutive points [m].
+        dropped: How many repeated consecutive points were dropped.
+        tolerance: Distance under which two points are one [m].
+        repeats_first: Whether a last point repeating the first was dropped too
+            (the path is then closed); not counted in ``dropped``.
+    """
+
+    points: NDArray[np.float64]
+    dropped: int
+    tolerance: float
+    repeats_first: bool
+
+
+def drop_repeats(pts: NDArray[np.float64], closed: bool | None) -> Repeats:
+    """Drop repeated consecutive points, and a last point repeating the first.
+
+    Args:
+        pts: (N, 3) checked points [m] (:func:`checked_points`).
+        closed: The path's ``closed`` setting: False keeps a last point that
+            repeats the first (the path goes back to its start and ends there).
+
+    Returns:
+        The distinct points, what was dropped and the tolerance used.
+    """
+    n_given = pts.shape[0]
+    tol = DUPLICATE_TOLERANCE * max(1.0, float(np.max(np.abs(pts))))
+    while pts.shape[0] > 1:
+        keep = np.concatenate(([True], np.linalg.norm(np.diff(pts, axis=0), axis=1) >= tol))
+        if keep.all():
+            break
+        pts = pts[keep]
+    n_dropped = n_given - pts.shape[0]
+    repeats_first = bool(
+        closed is not False and pts.shape[0] > 1 and np.linalg.norm(pts[-1] - pts[0]) < tol
+    )
+    if repeats_first:
+        pts = pts[:-1]
+    return Repeats(pts, n_dropped, tol, repeats_first)
