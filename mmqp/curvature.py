@@ -39,6 +39,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .checks import reject
 from .errors import PathError
 
 __all__ = [
@@ -181,16 +182,13 @@ def unit_axis(reference_axis: ArrayLike) -> NDArray[np.float64]:
     Raises:
         PathError: not a (3,) finite non-zero vector.
     """
+    accepted = "a (3,) finite non-zero vector"
     try:
         axis = np.array(reference_axis, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise PathError(
-            f"reference_axis must be a (3,) non-zero vector; got {reference_axis!r}"
-        ) from exc
+        raise reject("reference_axis", reference_axis, accepted, error=PathError) from exc
     if axis.shape != (3,) or not np.isfinite(axis).all() or np.linalg.norm(axis) == 0.0:
-        raise PathError(
-            f"reference_axis must be a (3,) finite non-zero vector; got {axis.tolist()}"
-        )
+        raise reject("reference_axis", axis.tolist(), accepted, error=PathError)
     return axis / np.linalg.norm(axis)
 
 

@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ParameterError
+from .checks import reject
 
 __all__ = ["SegmentWindows", "nearest_in_window", "segment_windows"]
 
@@ -134,5 +134,5 @@ def nearest_in_window(
     dist2 = np.einsum("ij,ij->i", off, off)
     k = int(np.argmin(dist2))
     if not math.isfinite(dist2[k]):
-        raise ParameterError(f"h must be a finite (3,) point [m]; got {h.tolist()}")
+        raise reject("h", h.tolist(), "a (3,) finite point x, y, z [m]")
     return float(start[k] + t[k] * seg[k])

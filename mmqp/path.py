@@ -27,8 +27,9 @@ from pathlib import Path as FilePath
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .checks import accepted_number, reject
 from .curvature import SPEED_FLOOR, curvature_profile, unit_axis
-from .errors import ParameterError, PathError
+from .errors import PathError
 from .nearest import nearest_in_window, segment_windows
 from .pointset import DUPLICATE_TOLERANCE, MIN_POINTS, checked_points, drop_repeats, read_points
 
@@ -445,7 +446,7 @@ class Path:
         """
         s = float(s)
         if not math.isfinite(s):
-            raise ParameterError(f"arc length s must be a finite number [m]; got {s}")
+            raise reject("s", s, accepted_number(unit="m"))
         s, u, lap = self._wrap(s)
         i = self._segment_index(u)
         (
@@ -509,15 +510,13 @@ class Path:
         """
         hv = np.asarray(h, dtype=float)
         if hv.shape != (3,):
-            raise ParameterError(f"h must be a (3,) point [m]; got shape {hv.shape}")
+            raise reject("h", hv.tolist(), "a (3,) point x, y, z [m]")
         s_prev = float(s_prev)
         if not math.isfinite(s_prev):
-            raise ParameterError(f"s_prev must be a finite arc length [m]; got {s_prev}")
-        if not (ahead >= 0.0 and behind >= 0.0 and math.isfinite(ahead + behind)):
-            raise ParameterError(
-                f"search window lengths must be finite and >= 0 m; got ahead={ahead}, "
-                f"behind={behind}"
-            )
+            raise reject("s_prev", s_prev, accepted_number(unit="m"))
+        for key, value in (("ahead", ahead), ("behind", behind)):
+            if not (value >= 0.0 and math.isfinite(value)):
+                raise reject(key, value, accepted_number(0.0, unit="m"))
         length = self._length
         if self._closed:
             lo, hi = s_prev - behind, s_prev + ahead
@@ -578,7 +577,7 @@ class Path:
             PathError: ``n`` < 3 or ``warp`` is not a monotone map into [0, 1].
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < MIN_POINTS:
-            raise PathError(f"resampled() needs an integer n >= {MIN_POINTS}; got {n!r}")
+            raise reject("n", n, accepted_number(MIN_POINTS, integer=True), error=PathError)
         u = np.linspace(0.0, 1.0, int(n), endpoint=not self._closed)
         if warp is not None:
             u = np.asarray(warp(u), dtype=float)
@@ -589,10 +588,11 @@ class Path:
                 or u.max() > 1.0
                 or np.any(np.diff(u) < 0.0)
             ):
-                raise PathError(
-                    "warp must map [0, 1] monotonically into [0, 1] with shape "
-                    f"({n},); got values in [{np.nanmin(u):.4g}, {np.nanmax(u):.4g}] "
-                    f"of shape {u.shape}"
+                raise reject(
+                    "warp(u)",
+                    f"values in [{np.nanmin(u):.4g}, {np.nanmax(u):.4g}] of shape {u.shape}",
+                    f"a monotone map of [0, 1] into [0, 1] of shape ({n},)",
+                    error=PathError,
                 )
         su = u * self._length
         idx = np.clip(np.searchsorted(self._knots, su, side="right") - 1, 0, self._n_seg - 1)

@@ -33,15 +33,18 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ParameterError, PresetNotFoundError
+from .checks import accepted_number, one_of, reject
+from .errors import PresetNotFoundError
 from .path import MIN_POINTS, Path
 
 __all__ = [
     "CHAIR_FILLET_RADIUS",
     "CHAIR_VERTICES",
+    "POINT_FILE_SUFFIXES",
     "PRESET_DOCS",
     "PRESET_NAMES",
     "PresetInfo",
+    "load_path",
     "preset",
     "preset_info",
 ]
@@ -85,6 +88,9 @@ SINE_AMPLITUDE = 0.65  # lateral amplitude [m]
 SINE_WAVELENGTH = 6.0  # lateral wavelength [m] (five waves)
 SINE_WAVE = 0.1  # vertical amplitude [m]
 SINE_WAVELENGTH_Z = 10.0  # vertical wavelength [m] (three waves)
+
+#: File suffixes that :func:`load_path` reads as a point-set file (any case).
+POINT_FILE_SUFFIXES = (".csv", ".npy", ".txt")
 
 # circle and line
 CIRCLE_CENTRE = (3.0, 3.0)  # [m]
@@ -426,9 +432,7 @@ def preset_info(name: str) -> PresetInfo:
     try:
         return _BUILDERS[name][1]
     except (KeyError, TypeError):
-        raise PresetNotFoundError(
-            f"unknown path preset {name!r}; valid presets: {', '.join(PRESET_NAMES)}"
-        ) from None
+        raise reject("preset", name, one_of(PRESET_NAMES), error=PresetNotFoundError) from None
 
 
 def preset(name: str, *, points: int | None = None) -> Path:
@@ -457,7 +461,28 @@ def preset(name: str, *, points: int | None = None) -> Path:
     n = info.default_points if points is None else points
     minimum = 4 * len(CHAIR_VERTICES) if name == "chair" else MIN_POINTS
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < minimum:
-        raise ParameterError(
-            f"preset {name!r} needs an integer number of points >= {minimum}; got {n!r}"
-        )
+        accepted = accepted_number(minimum, integer=True)
+        raise reject("points", n, accepted, where=f"preset {name!r}: ")
     return Path.from_points(builder(int(n)), closed=info.closed, name=name)
+
+
+def load_path(spec: str) -> Path:
+    """Return the preset named ``spec``, or the point set in the file ``spec``.
+
+    Args:
+        spec: A preset name (:data:`PRESET_NAMES`) or the name of a file ending in
+            one of :data:`POINT_FILE_SUFFIXES` (read by :meth:`Path.from_file`).
+
+    Returns:
+        The path.
+
+    Raises:
+        PresetNotFoundError: ``spec`` is neither a preset nor a point-set file name
+            (the message lists the presets).
+        PathError: The file cannot be read or holds unusable points.
+    """
+    if spec in PRESET_NAMES:
+        return preset(spec)
+    if spec.lower().endswith(POINT_FILE_SUFFIXES):
+        return Path.from_file(spec)
+    return preset(spec)  # raises PresetNotFoundError listing the presets

@@ -31,7 +31,7 @@ from .kinematic import KinematicController
 from .limits import Limits, default_accel_limit
 from .path import Path
 from .plant import InputModel, Plant, PlantOptions
-from .presets import PRESET_NAMES, preset
+from .presets import load_path  # re-exported: it moved to mmqp.presets
 from .provenance import package_versions
 from .resolve import PseudoInverse, Resolver
 from .resolve.qp import NoSolutionFound, WeightedQP
@@ -70,15 +70,6 @@ PLACEMENT_TOLERANCE = 1e-9
 
 #: Packages whose versions every Run records.
 VERSIONED_PACKAGES = ("mmqp", "pin", "numpy", "scipy", "qpsolvers")
-
-
-def load_path(spec: str) -> Path:
-    """Return the preset named ``spec``, or the point set in the file ``spec``."""
-    if spec in PRESET_NAMES:
-        return preset(spec)
-    if spec.lower().endswith((".csv", ".npy", ".txt")):
-        return Path.from_file(spec)
-    return preset(spec)  # raises PresetNotFoundError listing the presets
 
 
 @dataclass(frozen=True)

@@ -357,7 +357,9 @@ def test_sample_interpolates_and_takes_direction_from_nearer_point() -> None:
 
 def test_sample_rejects_non_finite() -> None:
     path = preset("circle")
-    with pytest.raises(ParameterError, match="nan"):
+    with pytest.raises(
+        ParameterError, match=r"s = nan is not accepted; accepted: a finite number \[m\]"
+    ):
         path.sample(float("nan"))
 
 
@@ -473,13 +475,21 @@ def test_nearest_window_longer_than_a_lap() -> None:
 
 
 def test_nearest_rejects_bad_arguments(ellipse: Path) -> None:
-    with pytest.raises(ParameterError, match=r"shape \(2,\)"):
+    with pytest.raises(
+        ParameterError, match=r"h = \[1.0, 2.0\] is not accepted; accepted: a \(3,\) point"
+    ):
         ellipse.nearest([1.0, 2.0], 0.0)
-    with pytest.raises(ParameterError, match="finite"):
+    with pytest.raises(
+        ParameterError, match=r"h = \[1.0, nan, 0.6\] is not accepted; accepted: a \(3,\) finite"
+    ):
         ellipse.nearest([1.0, float("nan"), 0.6], 0.0)
-    with pytest.raises(ParameterError, match="ahead=-1"):
+    with pytest.raises(
+        ParameterError, match=r"ahead = -1.0 is not accepted; accepted: a number >= 0 \[m\]"
+    ):
         ellipse.nearest([1.0, 2.0, 0.6], 0.0, ahead=-1.0)
-    with pytest.raises(ParameterError, match="s_prev"):
+    with pytest.raises(
+        ParameterError, match=r"s_prev = inf is not accepted; accepted: a finite number \[m\]"
+    ):
         ellipse.nearest([1.0, 2.0, 0.6], float("inf"))
 
 
@@ -509,7 +519,7 @@ def test_resampled_lies_on_the_same_polyline(chair: Path) -> None:
 
 
 def test_resampled_rejects_bad_input(sine: Path) -> None:
-    with pytest.raises(PathError, match="n >= 3; got 2"):
+    with pytest.raises(PathError, match=r"n = 2 is not accepted; accepted: an integer >= 3"):
         sine.resampled(2)
     with pytest.raises(PathError, match="warp"):
         sine.resampled(10, warp=lambda u: 1.0 - u)
@@ -590,7 +600,9 @@ def test_closed_auto_detection_and_override() -> None:
 
 
 def test_reference_axis_validation() -> None:
-    with pytest.raises(PathError, match=r"reference_axis.*\[0.0, 0.0, 0.0\]"):
+    with pytest.raises(
+        PathError, match=r"reference_axis = \[0.0, 0.0, 0.0\] is not accepted; accepted: a \(3,\)"
+    ):
         Path.from_points(SQUARE, reference_axis=(0.0, 0.0, 0.0))
     with pytest.raises(PathError, match="reference_axis"):
         Path.from_points(SQUARE, reference_axis=(1.0, 0.0))

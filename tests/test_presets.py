@@ -142,22 +142,30 @@ def test_circle_curvature() -> None:
 
 def test_unknown_preset_lists_valid_names() -> None:
     with pytest.raises(
-        PresetNotFoundError, match=r"'chiar'.*chair, circle, ellipse, flower"
+        PresetNotFoundError,
+        match=r"preset = 'chiar' is not accepted; accepted: one of chair, circle, ellipse, flower",
     ) as info:
         preset("chiar")
     assert isinstance(info.value, PathError)
-    with pytest.raises(PresetNotFoundError, match="valid presets"):
+    with pytest.raises(
+        PresetNotFoundError, match=r"preset = '' is not accepted; accepted: one of chair"
+    ):
         preset_info("")
 
 
 @pytest.mark.parametrize("points", [2, 0, -5, 3.5, True, "100"])
 def test_bad_point_count(points: object) -> None:
-    with pytest.raises(ParameterError, match=r"integer number of points >= 3; got"):
+    with pytest.raises(
+        ParameterError,
+        match=r"preset 'ellipse': points = .* is not accepted; accepted: an integer >= 3$",
+    ):
         preset("ellipse", points=points)  # type: ignore[arg-type]
 
 
 def test_chair_needs_enough_points() -> None:
-    with pytest.raises(ParameterError, match=">= 24; got 20"):
+    with pytest.raises(
+        ParameterError, match=r"points = 20 is not accepted; accepted: an integer >= 24"
+    ):
         preset("chair", points=20)
     assert len(preset("chair", points=24)) == 24
 

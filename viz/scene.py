@@ -61,9 +61,9 @@ from meshcat.commands import SetAnimation, SetObject, SetProperty, SetTransform
 from meshcat.path import Path as MeshcatPath
 
 from mmqp.errors import MmqpError, ParameterError, RunFileError
+from mmqp.presets import load_path
 from mmqp.robot import load_robot
 from mmqp.run import Run
-from mmqp.sim import load_path
 
 from .visuals import RobotVisuals, color_int, load_visuals, safe_name, set_uuids, visual_object
 
