@@ -436,17 +436,29 @@ def test_osqp_settings_are_the_documented_tight_ones():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"weights": [1.0, -1.0]}, "weights"),
+        (
+            {"weights": [1.0, -1.0]},
+            r"weights = \[1.0, -1.0\] is not accepted; accepted: a \(n,\) array",
+        ),
         ({"weights": [1.0, math.nan]}, "weights"),
         ({"weights": np.ones((2, 2))}, "weights"),
-        ({"slack_weight": 0.0}, "slack_weight"),
-        ({"slack_weight": math.inf}, "slack_weight"),
-        ({"active_tolerance": -1.0}, "active_tolerance"),
-        ({"fallback": "retry"}, "fallback = 'retry'.*raise, slack, pinv"),
-        ({"slack": 1}, "slack"),
-        ({"warm_start": "yes"}, "warm_start"),
-        ({"backend": "quadprog", "native": True}, "native = True.*daqp"),
-        ({"backend": 3}, "backend"),
+        ({"slack_weight": 0.0}, r"slack_weight = 0.0 is not accepted; accepted: a number > 0$"),
+        ({"slack_weight": math.inf}, r"slack_weight = inf is not accepted; accepted: a number > 0"),
+        (
+            {"active_tolerance": -1.0},
+            r"active_tolerance = -1.0 is not accepted; accepted: a number >= 0",
+        ),
+        (
+            {"fallback": "retry"},
+            "fallback = 'retry' is not accepted; accepted: one of raise, slack, pinv",
+        ),
+        ({"slack": 1}, "slack = 1 is not accepted; accepted: true or false"),
+        ({"warm_start": "yes"}, "warm_start = 'yes' is not accepted; accepted: true or false"),
+        (
+            {"backend": "quadprog", "native": True},
+            "native = True is not accepted; accepted: None or False.*daqp",
+        ),
+        ({"backend": 3}, r"backend = 3 is not accepted; accepted: a QP backend name"),
     ],
 )
 def test_parameter_errors(kwargs, match):

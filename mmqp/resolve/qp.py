@@ -15,72 +15,12 @@ cannot do.
 
 Backends. :meth:`WeightedQP.build` returns the problem as a
 ``qpsolvers.Problem`` (inspectable, and what every backend but the native one
-solves through ``qpsolvers.solve_problem``): any installed qpsolvers backend is
-accepted (``proxsuite`` is an alias of ``proxqp``). The default backend,
-``daqp``, has a native path: one ``daqp.Model`` per problem shape, set up on the
-first tick and then only ``update``-d (f, A, bounds; H = P never changes since W
-is fixed per resolver), into preallocated buffers, warm-started from the
-previous tick's working set.
-
-Why daqp, measured with ``mmqp bench`` (paper robot, 10 000 problems from a
-100 m run without bounds and 10 000 with bounds active, a 2-vCPU Xeon VM; the
-README has the whole table). One solve with the data already built took,
-through each backend's native API, daqp 14.7 µs, quadprog 22, clarabel 27, piqp
-30, proxqp 45, osqp 71 (warm update) with no bound, and with bounds active daqp
-17, quadprog 26, piqp 50, proxqp 55, clarabel 75, osqp 130; through
-``qpsolvers.solve_problem`` quadprog 35 µs, daqp 39, piqp 57, proxqp 64,
-clarabel 253, osqp 487 (no bound; with bounds active daqp 43, quadprog 62).
-daqp is the fastest native solver, with or without active bounds, and exact:
-an active-set method solves the KKT system of its final working set, so it is
-~1e-15 from eq. (11) (the tests hold it to 1e-8). The whole resolver call
-(build into the workspace + solve + Resolution) is about 2× the closed form's.
-
-Backend settings (:data:`BACKEND_SETTINGS`, overridable per key with
-``settings=``):
-
-* osqp: ``eps_abs = eps_rel = 1e-10``, ``polishing = True``,
-  ``polish_refine_iter = 10``, ``max_iter = 50000``, ``adaptive_rho_interval =
-  25``, ``raise_error = False``.
-  Measured on the paper robot (200 states with no bound active, 100 with
-  some): at OSQP's defaults (eps 1e-3, no polishing) the solution was up to
-  3.9e-4 from eq. (11) with no bound active and 2.4e-2 with bounds active;
-  polishing alone fixed the first (~1e-15) but not the second (2.7e-3, the
-  active set guessed at eps 1e-3 is sometimes wrong). With these settings
-  OSQP was within 3e-13 everywhere in the tests (held to 1e-6 there).
-  With ``slack=True`` on ticks whose bounds cut the task, OSQP still hit
-  ``max_iter`` on 10–25 % of them (also at eps 1e-6 or 1e-8): the ρ = 1e6
-  slack scaling is hard on ADMM; use an active-set backend there, or a fallback.
-  ``adaptive_rho_interval``: at OSQP's default (0) the number of iterations
-  between ρ updates is set from the measured setup time, so the iterates, the
-  iteration count and even success depend on the machine's load. On one TIAGo
-  state with a bound active (``mmqp bench --quick``) it hit ``max_iter``
-  there, and converged in 9 700 iterations at a fixed 25; over 150 such states
-  per robot 25 cut the largest count from 15 000 to 4 825 for a median of
-  938 instead of 450 (about 10 % more time per solve).
-  ``max_iter``: over the 10 000 bound-active problems of ``mmqp bench`` on
-  TIAGo (the task velocity ×2) the median solve took 925 iterations, but the
-  first ticks of the run, starting from rest, took up to 30 400 (cold) and more
-  when warm-started from a distant state: at 20 000 one to five of them failed,
-  at 50 000 none. The cap only costs time on such problems.
-* proxqp: ``eps_abs = 1e-10, eps_rel = 0`` (its default 1e-5 left up to 5e-5
-  with no bound active, 2e-4 with bounds active; these ≤ 8e-9).
-* piqp: ``eps_abs``, ``eps_rel`` and the duality-gap tolerances 1e-12;
-  clarabel: gap and feasibility tolerances 1e-12, ``tol_ktratio = 1e-10``.
-  These interior-point methods approach an active bound from inside: at their
-  defaults they stayed up to 2e-6 (piqp) and 9e-6 (clarabel) from the exact
-  solution with bounds active, at 1e-10 still 2e-6 and 3e-7; at these
-  settings ≤ 1.4e-8 and ≤ 3e-9, for about the same time.
-* daqp: ``primal_tol = 1e-9`` (default 1e-6: an inactive bound could be
-  violated by up to 1e-6).
-* highs: ``time_limit = 1 s`` (the project's backend notes saw one slack
-  problem not return within 60 s; HiGHS is not installed here, so untested).
-
-Warm start: native daqp reuses the previous working set (reset after a
-failure, or every tick with ``warm_start=False``); through qpsolvers the
-previous x is passed as ``initvals`` to osqp and daqp only. proxqp is not
-warm-started: the project's backend notes saw proxsuite 0.8.0 return "solved"
-at wrong points after warm starts with changed bounds unless eps_abs ≤ 1e-9.
-The others ignore initial values.
+solves through ``qpsolvers.solve_problem``). The backends' names, the settings
+each is given (:data:`BACKEND_SETTINGS`, overridable per key with
+``settings=``), why the default is daqp and how each is warm-started are in
+:mod:`mmqp.resolve.backends`; the problem data lives in preallocated buffers
+(:mod:`mmqp.resolve.workspace`), which the default backend's native path
+(:mod:`mmqp.resolve.native`) only ``update``-s into its ``daqp.Model``.
 
 Failures. Every solution is checked: through qpsolvers, that it is finite and
 meets J v (+ σ) = b and lb ≤ v ≤ ub to :data:`FEASIBILITY_TOLERANCE` (relative
@@ -107,7 +47,6 @@ A resolver holds preallocated buffers and the daqp model: use one per thread.
 
 from __future__ import annotations
 
-import importlib.metadata
 import logging
 import math
 import time
@@ -116,26 +55,39 @@ from typing import Any
 
 import numpy as np
 import qpsolvers
-import scipy.sparse
 
-try:  # the default backend's native path; qpsolvers reports it missing otherwise
-    import daqp
-except ImportError:  # pragma: no cover - daqp is installed with mmqp[solvers]
-    daqp = None
-
+from ..checks import check_choice, check_flag, check_number, reject
 from ..errors import MmqpError, ParameterError
+from .backends import (
+    BACKEND_ALIASES,
+    BACKEND_SETTINGS,
+    DEFAULT_BACKEND,
+    NATIVE_BACKENDS,
+    PIP_PACKAGES,
+    WARM_START_BACKENDS,
+    SolverNotFound,
+    available_backends,
+    resolve_backend,
+    solve_with_qpsolvers,
+)
 from .base import Bounds, Resolution, Resolver
+from .native import DAQP_EXITFLAGS, solve_daqp
 from .pseudoinverse import PseudoInverse
+from .workspace import Workspace
 
 __all__ = [
+    "BACKEND_ALIASES",
     "BACKEND_SETTINGS",
+    "DAQP_EXITFLAGS",
     "DEFAULT_ACTIVE_TOLERANCE",
     "DEFAULT_BACKEND",
     "DEFAULT_SLACK_WEIGHT",
     "FALLBACKS",
     "FEASIBILITY_TOLERANCE",
     "NATIVE_BACKENDS",
+    "PIP_PACKAGES",
     "SLACK_TOLERANCE",
+    "WARM_START_BACKENDS",
     "NoSolutionFound",
     "SolverNotFound",
     "WeightedQP",
@@ -143,12 +95,6 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
-
-#: Backend used when none is named (see the module docstring for the measurement).
-DEFAULT_BACKEND = "daqp"
-
-#: Backends with a native (no qpsolvers) path.
-NATIVE_BACKENDS = ("daqp",)
 
 #: Slack weight ρ of ½ ρ ‖σ‖² [1/(m/s)² relative to W].
 DEFAULT_SLACK_WEIGHT = 1e6
@@ -165,89 +111,6 @@ FEASIBILITY_TOLERANCE = 1e-6
 #: What to do when the backend fails.
 FALLBACKS = ("raise", "slack", "pinv")
 
-#: Settings given to each backend unless overridden (module docstring).
-BACKEND_SETTINGS: Mapping[str, Mapping[str, Any]] = {
-    "clarabel": {
-        "tol_gap_abs": 1e-12,
-        "tol_gap_rel": 1e-12,
-        "tol_feas": 1e-12,
-        "tol_ktratio": 1e-10,
-    },
-    "daqp": {"primal_tol": 1e-9},
-    "highs": {"time_limit": 1.0},
-    "osqp": {
-        "eps_abs": 1e-10,
-        "eps_rel": 1e-10,
-        "polishing": True,
-        "polish_refine_iter": 10,
-        "max_iter": 50000,
-        "adaptive_rho_interval": 25,  # fixed: OSQP's default (0) times its own setup
-        "raise_error": False,  # report failures by status (and silence osqp 1.x's notice)
-    },
-    "piqp": {
-        "eps_abs": 1e-12,
-        "eps_rel": 1e-12,
-        "eps_duality_gap_abs": 1e-12,
-        "eps_duality_gap_rel": 1e-12,
-    },
-    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
-}
-
-#: Other names accepted for a backend.
-BACKEND_ALIASES = {"proxsuite": "proxqp"}
-
-#: The pip package behind each qpsolvers backend name, where it differs or helps.
-PIP_PACKAGES = {
-    "clarabel": "clarabel",
-    "copt": "coptpy",
-    "cvxopt": "cvxopt",
-    "daqp": "daqp",
-    "ecos": "ecos",
-    "gurobi": "gurobipy",
-    "highs": "highspy",
-    "kvxopt": "kvxopt",
-    "mosek": "mosek",
-    "osqp": "osqp",
-    "piqp": "piqp",
-    "proxqp": "proxsuite",
-    "qpalm": "qpalm",
-    "quadprog": "quadprog",
-    "scs": "scs",
-}
-
-#: Backends that use qpsolvers' ``initvals`` (proxqp is left out on purpose).
-WARM_START_BACKENDS = ("daqp", "osqp")
-
-#: daqp exit flags (daqp's api constants).
-DAQP_EXITFLAGS = {
-    2: "soft-optimal",
-    1: "optimal",
-    -1: "infeasible",
-    -2: "cycling",
-    -3: "unbounded",
-    -4: "iteration-limit",
-    -5: "nonconvex",
-    -6: "overdetermined-initial-working-set",
-    -7: "time-limit",
-}
-
-#: daqp constraint sense of an equality row.
-_DAQP_EQUALITY = 5
-
-
-class SolverNotFound(MmqpError):
-    """A QP backend is not installed (or is not a backend qpsolvers knows).
-
-    Attributes:
-        backend: The name asked for.
-        installed: The installed backends (``qpsolvers.available_solvers``).
-    """
-
-    def __init__(self, message: str, backend: str, installed: tuple[str, ...]) -> None:
-        super().__init__(message)
-        self.backend = backend
-        self.installed = installed
-
 
 class NoSolutionFound(MmqpError):
     """A backend returned no usable solution for one tick.
@@ -263,82 +126,6 @@ class NoSolutionFound(MmqpError):
         self.problem = problem
         self.status = status
         self.backend = backend
-
-
-def available_backends() -> tuple[str, ...]:
-    """Return the installed qpsolvers backends (``qpsolvers.available_solvers``)."""
-    return tuple(qpsolvers.available_solvers)
-
-
-def _install_hint(name: str) -> str | None:
-    try:
-        extras = importlib.metadata.metadata("qpsolvers").get_all("Provides-Extra") or []
-    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - a dependency
-        extras = []
-    package = PIP_PACKAGES.get(name)
-    if name in extras:
-        also = f" (or `pip install {package}`)" if package else ""
-        return f"`pip install qpsolvers[{name}]`{also}"
-    return f"`pip install {package}`" if package else None
-
-
-def _resolve_backend(backend: str) -> str:
-    if not isinstance(backend, str):
-        raise ParameterError(f"backend = {backend!r} is not accepted; give a backend name")
-    name = BACKEND_ALIASES.get(backend.lower(), backend.lower())
-    installed = available_backends()
-    if name in installed:
-        return name
-    hint = _install_hint(name)
-    listed = ", ".join(installed) or "none"
-    if hint is None:
-        raise SolverNotFound(
-            f"QP backend {backend!r} is not a backend qpsolvers knows; installed backends: "
-            f"{listed} (aliases: {', '.join(f'{k} = {v}' for k, v in BACKEND_ALIASES.items())})",
-            backend,
-            installed,
-        )
-    raise SolverNotFound(
-        f"QP backend {backend!r} is not installed; installed backends: {listed}; "
-        f"install it with {hint}",
-        backend,
-        installed,
-    )
-
-
-class _Workspace:
-    """Preallocated problem data of one shape (n velocities, m task rows, slack on/off).
-
-    The box and task vectors are views into daqp's stacked bound vectors
-    ``upper = [ub, b]``, ``lower = [lb, b]``, so filling them once serves both the
-    native path and the qpsolvers Problem. P (and so H for daqp) never changes.
-    """
-
-    def __init__(self, w: np.ndarray, m: int, slack: bool, rho: float) -> None:
-        n = w.size
-        N = n + (m if slack else 0)
-        self.n, self.m, self.N, self.slack = n, m, N, slack
-        self.P = np.zeros((N, N))
-        self.P[np.arange(n), np.arange(n)] = w
-        self.q = np.zeros(N)
-        self.A = np.zeros((m, N))
-        self.upper = np.full(N + m, math.inf)
-        self.lower = np.full(N + m, -math.inf)
-        if slack:
-            self.P[np.arange(n, N), np.arange(n, N)] = rho
-            self.A[:, n:] = np.eye(m)
-        self.sense = np.zeros(N + m, dtype=np.intc)  # pristine: copied when resetting
-        self.sense[N:] = _DAQP_EQUALITY
-        # views written every tick
-        self.neg_w = -np.asarray(w, dtype=float)
-        self.q_v = self.q[:n]
-        self.A_v = self.A[:, :n]
-        self.ub, self.lb = self.upper[:n], self.lower[:n]
-        self.b_upper, self.b_lower = self.upper[N:], self.lower[N:]
-        self.P_csc: Any = None  # P as CSC for sparse-only backends, once needed
-        self.model: Any = None  # daqp.Model once set up
-        self.reset = True  # the next native solve starts from an empty working set
-        self.x_prev: np.ndarray | None = None  # last solution, for qpsolvers' initvals
 
 
 class WeightedQP(Resolver):
@@ -382,46 +169,21 @@ class WeightedQP(Resolver):
         active_tolerance: float = DEFAULT_ACTIVE_TOLERANCE,
         settings: Mapping[str, Any] | None = None,
     ) -> None:
-        if weights is not None:
-            weights = np.array(weights, dtype=float)
-            if (
-                weights.ndim != 1
-                or weights.size == 0
-                or not np.all(np.isfinite(weights) & (weights > 0))
-            ):
-                raise ParameterError(
-                    f"weights = {weights.tolist()} are not accepted; give a (n,) array of "
-                    "finite numbers > 0"
-                )
-            weights.flags.writeable = False
-        for key, value, low in (
-            ("slack_weight", slack_weight, "> 0"),
-            ("active_tolerance", active_tolerance, ">= 0"),
-        ):
-            ok = (
-                not isinstance(value, bool)
-                and isinstance(value, (int, float))
-                and math.isfinite(value)
-                and (value > 0 if low == "> 0" else value >= 0)
-            )
-            if not ok:
-                raise ParameterError(
-                    f"{key} = {value!r} is not accepted; it must be a finite number {low}"
-                )
-        if fallback not in FALLBACKS:
-            raise ParameterError(
-                f"fallback = {fallback!r} is not accepted; choose one of {', '.join(FALLBACKS)}"
-            )
-        for key, value in (("slack", slack), ("warm_start", warm_start)):
-            if not isinstance(value, bool):
-                raise ParameterError(f"{key} = {value!r} is not accepted; use True or False")
-        self.backend = _resolve_backend(backend)
+        weights = self._checked_weights(weights)
+        slack_weight = check_number("slack_weight", slack_weight, 0.0, low_open=True)
+        active_tolerance = check_number("active_tolerance", active_tolerance, 0.0)
+        check_choice("fallback", fallback, FALLBACKS)
+        check_flag("slack", slack)
+        check_flag("warm_start", warm_start)
+        self.backend = resolve_backend(backend)
         if native is None:
             native = self.backend in NATIVE_BACKENDS
         elif native and self.backend not in NATIVE_BACKENDS:
-            raise ParameterError(
-                f"native = True is not accepted for backend {self.backend!r}; backends with a "
-                f"native path: {', '.join(NATIVE_BACKENDS)}"
+            raise reject(
+                "native",
+                native,
+                f"None or False for backend {self.backend!r}; backends with a native path: "
+                f"{', '.join(NATIVE_BACKENDS)}",
             )
         self.native = bool(native)
         self._sparse = self.backend not in qpsolvers.dense_solvers
@@ -436,7 +198,22 @@ class WeightedQP(Resolver):
             **(dict(settings) if settings else {}),
         }
         self._pinv = PseudoInverse(weights=weights)
-        self._spaces: dict[tuple[int, int, bool], _Workspace] = {}
+        self._spaces: dict[tuple[int, int, bool], Workspace] = {}
+
+    @staticmethod
+    def _checked_weights(weights: np.ndarray | None) -> np.ndarray | None:
+        """Return the weights as a read-only (n,) float copy, or None for W = I."""
+        if weights is None:
+            return None
+        weights = np.array(weights, dtype=float)
+        if (
+            weights.ndim != 1
+            or weights.size == 0
+            or not np.all(np.isfinite(weights) & (weights > 0))
+        ):
+            raise reject("weights", weights.tolist(), "a (n,) array of finite numbers > 0")
+        weights.flags.writeable = False
+        return weights
 
     def __repr__(self) -> str:
         w = "I" if self.weights is None else np.round(self.weights, 4).tolist()
@@ -453,7 +230,7 @@ class WeightedQP(Resolver):
         v0: np.ndarray,
         bounds: Bounds | None,
         slack: bool,
-    ) -> _Workspace:
+    ) -> Workspace:
         """Validate the tick's data and write it into the workspace of its shape."""
         if not (isinstance(J, np.ndarray) and J.ndim == 2):
             J = np.asarray(J, dtype=float)
@@ -480,7 +257,7 @@ class WeightedQP(Resolver):
                     "controlled velocity"
                 )
             w = self.weights if self.weights is not None else np.ones(n)
-            ws = _Workspace(w, m, slack, self.slack_weight)
+            ws = Workspace(w, m, slack, self.slack_weight)
             self._spaces[(n, m, slack)] = ws
         np.multiply(ws.neg_w, v0, out=ws.q_v)
         ws.A_v[...] = J  # slice assignment: cheaper than np.copyto at this size
@@ -493,28 +270,6 @@ class WeightedQP(Resolver):
             ws.ub[...] = bounds.upper
             ws.lb[...] = bounds.lower
         return ws
-
-    def _problem(self, ws: _Workspace, bounded: bool, copy: bool) -> qpsolvers.Problem:
-        """Return the workspace's problem: dense copies (``copy``), or for solving.
-
-        Backends that only take sparse matrices (osqp, clarabel, …) get P and A as
-        CSC (P converted once per workspace), which qpsolvers would do every call.
-        """
-        N = ws.N
-        lb = ub = None
-        if bounded:
-            lb, ub = ws.lower[:N], ws.upper[:N]
-            if copy:
-                lb, ub = lb.copy(), ub.copy()
-        if copy:
-            P, A = ws.P.copy(), ws.A.copy()
-        elif self._sparse:
-            if ws.P_csc is None:
-                ws.P_csc = scipy.sparse.csc_matrix(ws.P)
-            P, A = ws.P_csc, scipy.sparse.csc_matrix(ws.A)
-        else:
-            P, A = ws.P, ws.A
-        return qpsolvers.Problem(P, ws.q.copy(), None, None, A, ws.b_upper.copy(), lb, ub)
 
     def build(
         self,
@@ -540,7 +295,7 @@ class WeightedQP(Resolver):
         """
         slack = self.slack if slack is None else bool(slack)
         ws = self._workspace(J, b, v0, bounds, slack)
-        return self._problem(ws, bounds is not None, copy=True)
+        return ws.problem(bounds is not None, copy=True)
 
     # ------------------------------------------------------------------ solving
     def solve(
@@ -577,19 +332,21 @@ class WeightedQP(Resolver):
         v0: np.ndarray,
         bounds: Bounds | None,
         slack: bool,
-    ) -> tuple[np.ndarray, _Workspace, str]:
+    ) -> tuple[np.ndarray, Workspace, str]:
         ws = self._workspace(J, b, v0, bounds, slack)
         if self.native:
-            x, status = self._solve_daqp(ws)
+            x, status = solve_daqp(ws, self.settings)
         else:
-            x, status = self._solve_qpsolvers(ws, bounds is not None)
+            x, status = solve_with_qpsolvers(
+                ws, self.backend, self.settings, bounds is not None, self._sparse
+            )
         defect = None if x is None else self._defect(x, ws)
         if x is None or defect is not None:
             if defect is not None:
                 status = f"{self.backend}: {defect}"
             ws.reset = True
             ws.x_prev = None
-            problem = self._problem(ws, bounds is not None, copy=True)
+            problem = ws.problem(bounds is not None, copy=True)
             raise NoSolutionFound(
                 f"QP backend {self.backend!r} found no usable solution ({status}); the "
                 "problem is attached as .problem",
@@ -602,42 +359,7 @@ class WeightedQP(Resolver):
             ws.x_prev = x.copy() if self.warm_start else None  # x becomes Resolution.v
         return x, ws, status
 
-    def _solve_daqp(self, ws: _Workspace) -> tuple[np.ndarray | None, str]:
-        sense = ws.sense.copy() if ws.reset else None
-        if ws.model is None:
-            ws.model = daqp.Model()
-            ws.model.settings = {**self.settings}
-            flag, _ = ws.model.setup(ws.P, ws.q, ws.A, ws.upper, ws.lower, sense)
-            if flag < 0:
-                ws.model = None
-                return None, f"daqp setup exitflag {flag} ({DAQP_EXITFLAGS.get(flag, 'unknown')})"
-        elif sense is None:
-            ws.model.update(f=ws.q, A=ws.A, bupper=ws.upper, blower=ws.lower)
-        else:
-            ws.model.update(f=ws.q, A=ws.A, bupper=ws.upper, blower=ws.lower, sense=sense)
-        x, _, flag, _ = ws.model.solve()
-        if flag <= 0:
-            return None, f"daqp exitflag {flag} ({DAQP_EXITFLAGS.get(flag, 'unknown')})"
-        return x, "ok"
-
-    def _solve_qpsolvers(self, ws: _Workspace, bounded: bool) -> tuple[np.ndarray | None, str]:
-        # NaN data would cost an iterative backend its whole iteration budget (proxqp:
-        # ~50 s at eps 1e-10); daqp's native path fails at once, so only check here.
-        if not math.isfinite(float(ws.q.sum() + ws.A.sum() + ws.b_upper.sum())):
-            return None, f"{self.backend}: non-finite problem data (NaN or inf in J, b or v0)"
-        problem = self._problem(ws, bounded, copy=False)
-        initvals = ws.x_prev if self.backend in WARM_START_BACKENDS else None
-        try:
-            solution = qpsolvers.solve_problem(
-                problem, solver=self.backend, initvals=initvals, **self.settings
-            )
-        except (qpsolvers.QPError, ValueError, ArithmeticError) as exc:
-            return None, f"{self.backend}: {type(exc).__name__}: {exc}"
-        if not solution.found or solution.x is None:
-            return None, f"{self.backend}: {_backend_status(solution)}"
-        return np.array(solution.x, dtype=float), "ok"
-
-    def _defect(self, x: np.ndarray, ws: _Workspace) -> str | None:
+    def _defect(self, x: np.ndarray, ws: Workspace) -> str | None:
         """Return why x (N,) is not usable (non-finite, task or box missed), or None.
 
         The native daqp path only checks that x is finite: daqp's exit flag is
@@ -666,7 +388,7 @@ class WeightedQP(Resolver):
     def _resolution(
         self,
         x: np.ndarray,
-        ws: _Workspace,
+        ws: Workspace,
         bounds: Bounds | None,
         status: str,
         t0: float,
@@ -675,7 +397,7 @@ class WeightedQP(Resolver):
         if ws.slack:
             v, sigma = x[:n].copy(), x[n:].copy()
         else:
-            v, sigma = x, None  # daqp and _solve_qpsolvers return arrays of their own
+            v, sigma = x, None  # solve_daqp and solve_with_qpsolvers return arrays of their own
         if bounds is None:
             active = np.zeros(n, dtype=bool)
         else:
@@ -715,15 +437,3 @@ class WeightedQP(Resolver):
             result.status,
         )
         return Resolution(result.v, result.active, None, time.perf_counter() - t0, "fallback-pinv")
-
-
-def _backend_status(solution: qpsolvers.Solution) -> str:
-    """Return the backend's own status word from a qpsolvers Solution, if it has one."""
-    extras = solution.extras or {}
-    if "status" in extras:
-        return str(extras["status"])
-    info = extras.get("info")
-    status = getattr(info, "status", None)
-    if status is not None:
-        return str(status)
-    return "no solution found"
