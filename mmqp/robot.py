@@ -22,6 +22,7 @@ import importlib.metadata
 import importlib.resources
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
@@ -29,25 +30,37 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .errors import FrameNotFoundError, RobotModelError
+from .checks import check_number, reject
+from .errors import ConfigError, RobotModelError
+from .registry import Registry, RegistryError
+from .robot_model import ROOT_JOINT as ROOT_JOINT  # where it was defined before
+from .robot_model import (
+    build_full_model,
+    check_roles,
+    ee_frame_id,
+    joint_limits,
+    reduced_model,
+    velocity_layout,
+)
 
 if TYPE_CHECKING:
     from .actuators import ActuatorTable
 
 __all__ = [
+    "ROBOTS",
     "ROBOT_NAMES",
     "Dynamics",
     "Robot",
     "RobotSpec",
     "load_robot",
     "paper_robot_spec",
+    "robot_names",
+    "robot_spec",
     "tiago_spec",
 ]
 
 logger = logging.getLogger(__name__)
 
-#: Name Pinocchio gives the planar root joint added on load.
-ROOT_JOINT = "root_joint"
 
 #: Number of seeded samples used to estimate the reachable end-effector heights.
 HEIGHT_SAMPLES = 4096
@@ -84,9 +97,6 @@ TIAGO_LOCKED = (
 TIAGO_WHEEL_RADIUS = 0.0985
 TIAGO_TRACK = 0.4044
 TIAGO_WHEEL_SPEED = 10.152284264
-
-#: The robots that ``load_robot`` knows by name.
-ROBOT_NAMES = ("paper", "tiago")
 
 
 @dataclass(frozen=True)
@@ -127,23 +137,22 @@ class RobotSpec:
     actuator_table: str | None = None
 
     def __post_init__(self) -> None:
-        for key in ("wheel_radius", "track", "wheel_speed_limit"):
-            value = getattr(self, key)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise RobotModelError(
-                    f"robot {self.name!r}: {key} = {value!r} is not accepted; "
-                    "it must be a finite number > 0"
-                )
+        where = f"robot {self.name!r}: "
+        for key, unit in (("wheel_radius", "m"), ("track", "m"), ("wheel_speed_limit", "rad/s")):
+            check_number(
+                key, getattr(self, key), 0.0, low_open=True, unit=unit,
+                error=RobotModelError, where=where,
+            )  # fmt: skip
         for joint, inertia in self.armature:
-            if not (isinstance(inertia, (int, float)) and math.isfinite(inertia) and inertia >= 0):
-                raise RobotModelError(
-                    f"robot {self.name!r}: armature of {joint!r} = {inertia!r} is not accepted; "
-                    "it must be a finite number >= 0 [kg·m²]"
-                )
+            check_number(
+                f"armature of {joint!r}", inertia, 0.0, unit="kg·m² or kg",
+                error=RobotModelError, where=where,
+            )  # fmt: skip
         if not self.arm_joints:
-            raise RobotModelError(
-                f"robot {self.name!r}: arm_joints is empty; name at least one controlled joint"
-            )
+            raise reject(
+                "arm_joints", self.arm_joints, "at least one controlled joint",
+                error=RobotModelError, where=where,
+            )  # fmt: skip
 
 
 def _example_robot_data_dir() -> Path:
@@ -221,55 +230,58 @@ def tiago_spec(
     )
 
 
+#: The robots mmqp ships: name -> (factory of its RobotSpec, one line for listings).
+_BUILT_IN_ROBOTS = {
+    "paper": (paper_robot_spec, "the paper's skid-steer platform with a 6R arm (urdf/)"),
+    "tiago": (tiago_spec, "PAL Robotics' TIAGo, torso lift and 7-DoF arm (example-robot-data)"),
+}
+
+#: Robot names -> factories returning a :class:`RobotSpec`; other packages add
+#: robots through the ``mmqp.robots`` entry-point group.
+ROBOTS: Registry[Callable[[], RobotSpec]] = Registry("robot", "mmqp.robots")
+for _name, (_factory, _doc) in _BUILT_IN_ROBOTS.items():
+    ROBOTS.register(_name, _factory, doc=_doc)
+
+#: The robots mmqp ships, by name (:func:`robot_names` adds the registered ones).
+ROBOT_NAMES = tuple(_BUILT_IN_ROBOTS)
+
+
+def robot_names() -> tuple[str, ...]:
+    """Return every robot name :func:`load_robot` accepts: the built-in ones, then plugins'."""
+    return ROBOTS.names()
+
+
+def robot_spec(name: str) -> RobotSpec:
+    """Return the :class:`RobotSpec` that the robot registered as ``name`` builds.
+
+    Raises:
+        RobotModelError: The name is not registered (the message lists the
+            names), its factory cannot be imported, or it returns no RobotSpec.
+    """
+    try:
+        factory = ROBOTS.get(name)
+    except (ConfigError, RegistryError) as exc:
+        raise RobotModelError(str(exc)) from None
+    spec = factory()
+    if not isinstance(spec, RobotSpec):
+        raise RobotModelError(
+            f"robot {name!r}: its factory returned {type(spec).__name__}; accepted: a RobotSpec"
+        )
+    return spec
+
+
 def load_robot(robot: str | RobotSpec) -> Robot:
-    """Load a robot by name (``"paper"``, ``"tiago"``) or from a :class:`RobotSpec`.
+    """Load a robot by name (``"paper"``, ``"tiago"``, or a registered one) or from a spec.
+
+    Args:
+        robot: A name of :data:`ROBOTS` (:func:`robot_names`), or a :class:`RobotSpec`.
 
     Raises:
         RobotModelError: The name is unknown or the model cannot be built.
     """
     if isinstance(robot, RobotSpec):
         return Robot(robot)
-    if robot == "paper":
-        return Robot(paper_robot_spec())
-    if robot == "tiago":
-        return Robot(tiago_spec())
-    raise RobotModelError(
-        f"unknown robot {robot!r}; accepted names are {', '.join(ROBOT_NAMES)} "
-        "(or build a RobotSpec for your own URDF)"
-    )
-
-
-def _build_full_model(spec: RobotSpec) -> pin.Model:
-    path = Path(spec.urdf)
-    if not path.is_file():
-        raise RobotModelError(f"robot {spec.name!r}: URDF file {str(path)!r} does not exist")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RobotModelError(
-            f"robot {spec.name!r}: URDF file {str(path)!r} cannot be read: {exc}"
-        ) from exc
-    if "<robot" not in text:
-        raise RobotModelError(
-            f"robot {spec.name!r}: {str(path)!r} is not a URDF (no <robot> element)"
-        )
-    try:
-        return pin.buildModelFromXML(text, pin.JointModelPlanar())
-    except (RuntimeError, ValueError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RobotModelError(
-            f"robot {spec.name!r}: URDF file {str(path)!r} is malformed: {first}"
-        ) from exc
-
-
-def _joint_id(model: pin.Model, name: str, spec: RobotSpec, role: str) -> int:
-    if not model.existJointName(name):
-        movable = [n for n in list(model.names)[1:] if n != ROOT_JOINT]
-        raise RobotModelError(
-            f"robot {spec.name!r}: {role} joint {name!r} is not in {spec.urdf!r}; "
-            f"its movable joints are {', '.join(movable)}"
-        )
-    return model.getJointId(name)
+    return Robot(robot_spec(robot))
 
 
 class Dynamics(NamedTuple):
@@ -302,124 +314,24 @@ class Robot:
     """
 
     def __init__(self, spec: RobotSpec) -> None:
-        full = _build_full_model(spec)
+        full = build_full_model(spec)
+        check_roles(full, spec)
+        model = reduced_model(full, spec)
         self.spec = spec
-        roles: dict[str, str] = {}
-        for role, names in (
-            ("arm", spec.arm_joints),
-            ("locked", tuple(name for name, _ in spec.locked_joints)),
-            ("wheel", spec.left_wheels + spec.right_wheels),
-        ):
-            for name in names:
-                _joint_id(full, name, spec, role)
-                if name in roles:
-                    raise RobotModelError(
-                        f"robot {spec.name!r}: joint {name!r} is listed as both "
-                        f"{roles[name]} and {role}; each joint takes one role"
-                    )
-                roles[name] = role
-        unassigned = [
-            name for name in list(full.names)[1:] if name != ROOT_JOINT and name not in roles
-        ]
-        if unassigned:
-            raise RobotModelError(
-                f"robot {spec.name!r}: joints {', '.join(unassigned)} are neither arm, wheel "
-                "nor locked joints; add each to arm_joints, left/right_wheels or locked_joints"
-            )
-
-        q_ref = pin.neutral(full)
-        for name, value in spec.locked_joints:
-            joint = full.joints[full.getJointId(name)]
-            if joint.nq == 1:
-                q_ref[joint.idx_q] = value
-            elif joint.nq == 2:  # continuous joint stored as (cos, sin)
-                q_ref[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
-            else:
-                raise RobotModelError(
-                    f"robot {spec.name!r}: cannot lock joint {name!r} with nq = {joint.nq}; "
-                    "only 1-DoF joints can be locked"
-                )
-        locked_ids = [full.getJointId(name) for name, _ in spec.locked_joints]
-        model = pin.buildReducedModel(full, locked_ids, q_ref) if locked_ids else full
-        for name, inertia in spec.armature:
-            if not model.existJointName(name):
-                raise RobotModelError(
-                    f"robot {spec.name!r}: armature names joint {name!r}, which is not a "
-                    "controlled or wheel joint of the model"
-                )
-            joint = model.joints[model.getJointId(name)]
-            model.armature[joint.idx_v : joint.idx_v + joint.nv] = inertia
         self.model: pin.Model = model
         self.data: pin.Data = model.createData()
-
-        if not model.existFrame(spec.ee_frame):
-            frames = sorted({f.name for f in model.frames if f.name != "universe"})
-            raise FrameNotFoundError(
-                f"robot {spec.name!r}: end-effector frame {spec.ee_frame!r} is not in "
-                f"{spec.urdf!r}; its frames are {', '.join(frames)}"
-            )
-        self.ee_frame_id: int = model.getFrameId(spec.ee_frame)
-
-        n_arm = len(spec.arm_joints)
-        self.n: int = 2 + n_arm
-        root = model.joints[model.getJointId(ROOT_JOINT)]
-        self._root_q = root.idx_q
-        S = np.zeros((model.nv, self.n))
-        S[root.idx_v + 0, 0] = 1.0  # body vx = u
-        S[root.idx_v + 2, 1] = 1.0  # body ωz = ω (vy = 0: no side slip)
-        half = spec.track / 2.0
-        for names, sign in ((spec.left_wheels, -1.0), (spec.right_wheels, 1.0)):
-            for name in names:
-                joint = model.joints[model.getJointId(name)]
-                if joint.nv != 1:
-                    raise RobotModelError(
-                        f"robot {spec.name!r}: wheel joint {name!r} has nv = {joint.nv}; "
-                        "a wheel must be a revolute or continuous joint"
-                    )
-                S[joint.idx_v, 0] = 1.0 / spec.wheel_radius
-                S[joint.idx_v, 1] = sign * half / spec.wheel_radius
-
-        arm_q, arm_v = [], []
-        for name in spec.arm_joints:
-            joint = model.joints[model.getJointId(name)]
-            if joint.nq != 1 or joint.nv != 1:
-                raise RobotModelError(
-                    f"robot {spec.name!r}: arm joint {name!r} has nq = {joint.nq}, "
-                    f"nv = {joint.nv}; arm joints must be revolute or prismatic with limits"
-                )
-            arm_q.append(joint.idx_q)
-            arm_v.append(joint.idx_v)
-        for k, idx_v in enumerate(arm_v):
-            S[idx_v, 2 + k] = 1.0
-        S.flags.writeable = False
-        self.S: np.ndarray = S
-        self._arm_q = np.array(arm_q, dtype=int)
-        self._arm_v = np.array(arm_v, dtype=int)
-
-        lower = model.lowerPositionLimit[self._arm_q].copy()
-        upper = model.upperPositionLimit[self._arm_q].copy()
-        bad = [
-            name
-            for name, lo, hi in zip(spec.arm_joints, lower, upper, strict=True)
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi)
-        ]
-        if bad:
-            raise RobotModelError(
-                f"robot {spec.name!r}: arm joints {', '.join(bad)} have no finite position "
-                "limits (lower < upper) in the URDF; give each a <limit lower=.. upper=..>"
-            )
-        self.arm_lower = _frozen(lower)
-        self.arm_upper = _frozen(upper)
-        u_max = spec.wheel_speed_limit * spec.wheel_radius
-        w_max = 2.0 * u_max / spec.track
-        arm_speed = model.velocityLimit[self._arm_v].copy()
-        if not np.all(np.isfinite(arm_speed) & (arm_speed > 0)):
-            raise RobotModelError(
-                f"robot {spec.name!r}: arm joint velocity limits {arm_speed.tolist()} must all "
-                "be finite and > 0 (URDF <limit velocity=..>)"
-            )
-        self.velocity_limit = _frozen(np.concatenate(([u_max, w_max], arm_speed)))
-        self.effort_limit = _frozen(model.effortLimit[self._arm_v].copy())
+        self.ee_frame_id: int = ee_frame_id(model, spec)
+        layout = velocity_layout(model, spec)
+        self.n: int = layout.S.shape[1]
+        self.S: np.ndarray = layout.S
+        self._root_q = layout.root_q
+        self._arm_q = layout.arm_q
+        self._arm_v = layout.arm_v
+        limits = joint_limits(model, spec, layout)
+        self.arm_lower = limits.arm_lower
+        self.arm_upper = limits.arm_upper
+        self.velocity_limit = limits.velocity_limit
+        self.effort_limit = limits.effort_limit
         self._height_range: tuple[float, float] | None = None
         self._actuators: ActuatorTable | None = None
 
@@ -575,9 +487,3 @@ class Robot:
             f"Robot({self.spec.name!r}, n={self.n}, arm={list(self.spec.arm_joints)}, "
             f"ee={self.spec.ee_frame!r})"
         )
-
-
-def _frozen(array: np.ndarray) -> np.ndarray:
-    array = np.asarray(array, dtype=float)
-    array.flags.writeable = False
-    return array

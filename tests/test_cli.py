@@ -67,7 +67,7 @@ def test_console_script_runs(tmp_path):
         (["run", "--path", "spiral"], "spiral"),
         (["run", "--v-max", "-1"], "v_max = -1.0 is not accepted"),
         (["run", "--gains", "0.5", "1.5", "0.5"], "open interval (0, 1)"),
-        (["run", "--robot", "r2d2"], "unknown robot 'r2d2'"),
+        (["run", "--robot", "r2d2"], "robot = 'r2d2' is not accepted; accepted: one of paper"),
         (["run", "--path", "missing.csv"], "missing.csv"),
         (["run", "--T0", "0"], "T0 = 0.0 is not accepted"),
     ],

@@ -5,7 +5,18 @@ import pinocchio as pin
 import pytest
 
 from mmqp.errors import FrameNotFoundError, RobotModelError
-from mmqp.robot import Robot, RobotSpec, load_robot, paper_robot_spec, tiago_spec
+from mmqp.robot import (
+    ROBOT_NAMES,
+    ROBOTS,
+    TIAGO_ARM_JOINTS,
+    TIAGO_LOCKED,
+    Robot,
+    RobotSpec,
+    load_robot,
+    paper_robot_spec,
+    robot_names,
+    tiago_spec,
+)
 
 
 def random_configuration(robot, rng):
@@ -161,8 +172,56 @@ def test_the_users_model_is_not_mutated():
 
 
 def test_unknown_robot_name():
-    with pytest.raises(RobotModelError, match=r"unknown robot 'r2d2'.*paper, tiago"):
+    with pytest.raises(
+        RobotModelError, match=r"^robot = 'r2d2' is not accepted; accepted: one of paper, tiago"
+    ):
         load_robot("r2d2")
+    with pytest.raises(RobotModelError, match=r"robot = None is not accepted"):
+        load_robot(None)
+
+
+def test_the_registry_knows_the_shipped_robots():
+    assert ROBOT_NAMES == ("paper", "tiago")
+    assert robot_names()[:2] == ROBOT_NAMES
+    assert ROBOTS.create("paper") == paper_robot_spec()
+    assert all(ROBOTS.doc(name) for name in ROBOT_NAMES)
+
+
+def test_a_robot_registered_from_a_factory_loads_by_name():
+    # TIAGo with the torso lift locked at 0.2 m: seven controlled arm joints
+    def tiago_fixed_torso():
+        """TIAGo with its torso lift locked."""
+        return tiago_spec(
+            arm_joints=TIAGO_ARM_JOINTS[1:],
+            locked_joints=(("torso_lift_joint", 0.2), *TIAGO_LOCKED),
+        )
+
+    ROBOTS.register("tiago_fixed_torso", tiago_fixed_torso)
+    try:
+        assert "tiago_fixed_torso" in robot_names()
+        robot = load_robot("tiago_fixed_torso")
+        assert robot.n == 2 + 7 and robot.arm_joint_names == TIAGO_ARM_JOINTS[1:]
+        assert not robot.model.existJointName("torso_lift_joint")
+        full = load_robot("tiago")
+        q_arm = np.zeros(8)
+        q_arm[0] = 0.2
+        expected = full.fk(full.configuration(0.5, -0.2, 0.3, q_arm))
+        h = robot.fk(robot.configuration(0.5, -0.2, 0.3, np.zeros(7)))
+        np.testing.assert_allclose(h, expected, atol=1e-12)
+    finally:
+        ROBOTS.unregister("tiago_fixed_torso")
+    assert "tiago_fixed_torso" not in robot_names()
+    with pytest.raises(RobotModelError, match="robot = 'tiago_fixed_torso' is not accepted"):
+        load_robot("tiago_fixed_torso")
+
+
+def test_a_factory_that_returns_no_spec_is_reported():
+    ROBOTS.register("broken_robot", lambda: "not a spec")
+    try:
+        with pytest.raises(RobotModelError, match=r"'broken_robot'.*returned str.*RobotSpec"):
+            load_robot("broken_robot")
+    finally:
+        ROBOTS.unregister("broken_robot")
 
 
 def test_missing_urdf_file(tmp_path):
@@ -226,7 +285,11 @@ def test_joint_with_two_roles():
 @pytest.mark.parametrize("key", ["wheel_radius", "track", "wheel_speed_limit"])
 def test_non_positive_base_geometry(key):
     spec = paper_robot_spec()
-    with pytest.raises(RobotModelError, match=rf"{key} = -1\.0 is not accepted"):
+    unit = "rad/s" if key == "wheel_speed_limit" else "m"
+    with pytest.raises(
+        RobotModelError,
+        match=rf"robot 'paper': {key} = -1\.0 is not accepted; accepted: a number > 0 \[{unit}\]",
+    ):
         RobotSpec(**{**spec.__dict__, key: -1.0})
 
 
@@ -270,5 +333,8 @@ def test_gravity_work_matches_potential_energy(paper):
 
 def test_negative_armature_is_rejected():
     spec = paper_robot_spec()
-    with pytest.raises(RobotModelError, match=r"armature of 'joint1' = -1.0 is not accepted"):
+    with pytest.raises(
+        RobotModelError,
+        match=r"armature of 'joint1' = -1.0 is not accepted; accepted: a number >= 0 \[kg",
+    ):
         RobotSpec(**{**spec.__dict__, "armature": (("joint1", -1.0),)})

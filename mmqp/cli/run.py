@@ -366,12 +366,13 @@ def _cmd_presets(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from ..robot import ROBOT_NAMES, load_robot
+    from ..robot import ROBOTS, load_robot
 
-    for name in ROBOT_NAMES:
-        robot = load_robot(name)
+    for entry in ROBOTS.entries():  # the shipped robots, then those of plugins
+        robot = load_robot(entry.name)
+        origin = "" if entry.origin == "mmqp" else f" (from {entry.origin})"
         print(
-            f"{name:<6} n = {robot.n}: [u, omega, {', '.join(robot.arm_joint_names)}]; "
-            f"end effector {robot.spec.ee_frame!r}; urdf {robot.spec.urdf}"
+            f"{entry.name:<6} n = {robot.n}: [u, omega, {', '.join(robot.arm_joint_names)}]; "
+            f"end effector {robot.spec.ee_frame!r}; urdf {robot.spec.urdf}{origin}"
         )
     return EXIT_OK
