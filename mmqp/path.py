@@ -31,7 +31,15 @@ from .checks import accepted_number, reject
 from .curvature import SPEED_FLOOR, curvature_profile, unit_axis
 from .errors import PathError
 from .nearest import nearest_in_window, segment_windows
-from .pointset import DUPLICATE_TOLERANCE, MIN_POINTS, checked_points, drop_repeats, read_points
+from .pointset import CLOSED_GAP_FACTOR as CLOSED_GAP_FACTOR  # defined here before
+from .pointset import (
+    DUPLICATE_TOLERANCE,
+    MIN_POINTS,
+    checked_points,
+    drop_repeats,
+    measure,
+    read_points,
+)
 
 __all__ = [
     "DEFAULT_AHEAD",
@@ -45,10 +53,6 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
-
-CLOSED_GAP_FACTOR = 1.5
-"""``closed=None`` treats a path as closed when the gap from its last point back
-to its first is at most this many median segment lengths."""
 
 DEFAULT_REFERENCE_AXIS = (0.0, 0.0, 1.0)
 """Reference axis n of ζ_xyz = sign((ṗ×p̈)·n): world +z (up)."""
@@ -163,7 +167,7 @@ class Path:
         pts, repeats_first = self._validated_points(points, closed)
         if repeats_first:
             closed = True
-        closed, seg, s, length = self._arc_lengths(pts, closed)
+        closed, seg, s, length = measure(pts, closed)
         axis = unit_axis(reference_axis)
         profile = curvature_profile(pts, seg, closed, axis)
         cusp = profile.cusp
@@ -188,31 +192,6 @@ class Path:
         self._dir_xy = _readonly(profile.direction_xy)
         self._build_segments(seg)
 
-    @staticmethod
-    def _arc_lengths(
-        pts: NDArray[np.float64], closed: bool | None
-    ) -> tuple[bool, NDArray[np.float64], NDArray[np.float64], float]:
-        """Decide closedness and measure the polyline.
-
-        Args:
-            pts: (N, 3) distinct consecutive points [m].
-            closed: True, False, or None to detect a loop (see :class:`Path`).
-
-        Returns:
-            ``(closed, seg, s, length)``: whether the path is a loop, the (M,)
-            chord lengths (M = N with the closing chord, else N − 1) [m], the
-            (N,) arc length at each point [m] and the length [m].
-        """
-        closing = float(np.linalg.norm(pts[0] - pts[-1]))
-        chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        if closed is None:
-            closed = bool(closing <= CLOSED_GAP_FACTOR * float(np.median(chords)))
-        closed = bool(closed)
-        seg = np.append(chords, closing) if closed else chords
-        s = np.concatenate(([0.0], np.cumsum(chords)))
-        length = float(s[-1] + closing) if closed else float(s[-1])
-        return closed, seg, s, length
-
     def _build_segments(self, seg: NDArray[np.float64]) -> None:
         """Build the segment tables of :meth:`sample`, :meth:`nearest` and :meth:`resampled`.
 
@@ -220,7 +199,7 @@ class Path:
         first point after the last one of a closed path).
 
         Args:
-            seg: (M,) chord lengths [m], as from :meth:`_arc_lengths`.
+            seg: (M,) chord lengths [m], as from :func:`mmqp.pointset.measure`.
         """
         closed, length = self._closed, self._length
         wrap = (lambda a: np.concatenate((a, a[:1]))) if closed else (lambda a: a)

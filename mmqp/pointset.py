@@ -4,7 +4,8 @@
 a CSV / whitespace-separated text file as they are written;
 :func:`checked_points` checks an array of them (shape, finite numbers) and
 :func:`drop_repeats` drops repeated consecutive points and a last point that
-repeats the first. :class:`mmqp.path.Path` builds on them (and logs what was
+repeats the first, and :func:`measure` decides whether the polyline through
+them is a loop and measures it. :class:`mmqp.path.Path` builds on them (and logs what was
 dropped). Every failure is a :class:`~mmqp.errors.PathError`, naming the file
 (and the line, for text) or the offending row.
 """
@@ -20,12 +21,14 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import PathError
 
 __all__ = [
+    "CLOSED_GAP_FACTOR",
     "DUPLICATE_TOLERANCE",
     "MIN_POINTS",
     "NPY_SUFFIX",
     "Repeats",
     "checked_points",
     "drop_repeats",
+    "measure",
     "read_points",
 ]
 
@@ -36,6 +39,10 @@ DUPLICATE_TOLERANCE = 1e-12
 """Relative tolerance for repeated points: two consecutive points closer than
 ``DUPLICATE_TOLERANCE × max(1 m, largest |coordinate|)`` are one point (so
 1e-12 m for a path within a metre of the origin)."""
+
+CLOSED_GAP_FACTOR = 1.5
+"""``closed=None`` treats a path as closed when the gap from its last point back
+to its first is at most this many median segment lengths."""
 
 #: File suffix read as a NumPy array (any other file is read as text).
 NPY_SUFFIX = ".npy"
@@ -211,3 +218,30 @@ def drop_repeats(pts: NDArray[np.float64], closed: bool | None) -> Repeats:
     if repeats_first:
         pts = pts[:-1]
     return Repeats(pts, n_dropped, tol, repeats_first)
+
+
+def measure(
+    pts: NDArray[np.float64], closed: bool | None
+) -> tuple[bool, NDArray[np.float64], NDArray[np.float64], float]:
+    """Decide whether the polyline through ``pts`` is a loop, and measure it.
+
+    Args:
+        pts: (N, 3) distinct consecutive points [m].
+        closed: True, False, or None to detect a loop: closed if the gap from the
+            last point to the first is at most :data:`CLOSED_GAP_FACTOR` × the
+            median chord.
+
+    Returns:
+        ``(closed, seg, s, length)``: whether the polyline is a loop, the (M,)
+        chord lengths (M = N with the closing chord, else N − 1) [m], the (N,)
+        arc length at each point [m] and the length [m].
+    """
+    closing = float(np.linalg.norm(pts[0] - pts[-1]))
+    chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    if closed is None:
+        closed = bool(closing <= CLOSED_GAP_FACTOR * float(np.median(chords)))
+    closed = bool(closed)
+    seg = np.append(chords, closing) if closed else chords
+    s = np.concatenate(([0.0], np.cumsum(chords)))
+    length = float(s[-1] + closing) if closed else float(s[-1])
+    return closed, seg, s, length
