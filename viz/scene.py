@@ -19,10 +19,8 @@ path                                               what
 ``/meshcat/mmqp/<run>/ghosts/<jj>/<joint>/<el.>``  ghost jj: translucent, in the run colour
 =================================================  ==========================================
 
-Each ``<joint>`` node is placed at the joint's world pose ``oMi`` from
-Pinocchio's forward kinematics at the Run's configuration q, and each element
-below it at its fixed placement in the joint frame (so its world pose is
-Pinocchio's ``oMg``). ``/meshcat/mmqp`` itself is shifted by (−c_x, −c_y, 0),
+Each ``<joint>`` node is placed at the joint's world pose (:mod:`viz.drawing`).
+``/meshcat/mmqp`` itself is shifted by (−c_x, −c_y, 0),
 c the centre of the scene's floor extent: meshcat 0.3.2's orbit controls always
 look at the viewer's origin, so the scene is brought there (the axes triad
 ``/Axes`` is shifted alike and marks the world origin).
@@ -32,7 +30,8 @@ spacing: the targets ``s_j = s_a + j (s_b − s_a)/(strobe − 1)`` span the
 progress range shared by every Run (``s_a`` the largest first ``s_d``, ``s_b``
 the smallest last ``max s_d``), so the ghosts of two Runs stand at the same path
 points; each ghost is the first tick whose running maximum of ``s_d`` reaches
-``s_j``. (Runs that share no progress range each get their own spacing.)
+``s_j`` (:mod:`viz.sampling`). (Runs that share no progress range each get their
+own spacing.)
 
 **Decimation** (a Run of any length is drawn, never refused): traces keep at
 most ``max_trace_points`` ticks, evenly spaced in tick index with the first and
@@ -51,21 +50,34 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
-import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
 from meshcat.animation import Animation, AnimationClip, AnimationTrack
-from meshcat.commands import SetAnimation, SetObject, SetProperty, SetTransform
+from meshcat.commands import SetAnimation
 from meshcat.path import Path as MeshcatPath
 
+from mmqp.checks import check_choice, check_integer, check_number, one_of, reject
 from mmqp.errors import MmqpError, ParameterError, RunFileError
 from mmqp.presets import load_path
 from mmqp.robot import load_robot
 from mmqp.run import Run
 
-from .visuals import RobotVisuals, color_int, load_visuals, safe_name, set_uuids, visual_object
+from .cameras import CAMERA_NAMES, CameraPreset, camera_object, camera_presets
+from .commands import (
+    hex_rgb,
+    lighten,
+    line_object,
+    scene_path,
+    set_object,
+    set_property,
+    set_transform,
+    translation,
+)
+from .drawing import FLOOR_LIFT, PreparedRun, footprint, joint_names, joint_poses, robot_commands
+from .sampling import decimate, strobe_targets, strobe_ticks
+from .visuals import RobotVisuals, load_visuals
 
 __all__ = [
     "CAMERA_NAMES",
@@ -101,12 +113,6 @@ MAX_STROBE = 200
 #: orange, greys and blue so a screenshot tells them apart.
 RUN_COLORS = ("#2a9d3f", "#8e24aa", "#e6a100", "#00838f", "#c62828", "#5d4037")
 
-#: Camera presets: a 3D view from the south-west and a top view (x right, y up).
-CAMERA_NAMES = ("3d", "top")
-
-#: Height of the floor traces and footprints above the grid (no z-fighting) [m].
-FLOOR_LIFT = 0.003
-
 #: Default opacity of the ghosts.
 GHOST_OPACITY = 0.3
 
@@ -119,49 +125,22 @@ MAX_FRAMES = 1200
 #: Default keyframe rate of the playback [keyframes per second of run time].
 FRAME_RATE = 30.0
 
-#: Vertical field of view of the camera [deg].
-CAMERA_FOV = 45.0
-
-#: Aspect ratio the camera presets frame the scene for (1280 × 800).
-CAMERA_ASPECT = 1.6
-
-#: Room left around the scene by the camera presets (factor on the extent).
-CAMERA_MARGIN = 1.15
-
-#: Distance of the 3D preset's camera over the one that would fit the scene's
-#: bounding sphere in its field of view (the oblique view needs less).
-CAMERA_3D_ZOOM = 0.72
-
-#: Direction from the target to the camera of the 3D preset (world frame).
-CAMERA_3D_DIRECTION = (-0.55, -0.8, 0.62)
-
 #: Background gradient (top, bottom) as (r, g, b) in [0, 1]: paper-like white.
 BACKGROUND = ((1.0, 1.0, 1.0), (0.86, 0.88, 0.91))
 
 #: Colour of the desired path.
 PATH_COLOR = "#000000"
 
-#: Thickness and opacity of the footprint disc under each animated robot.
-FOOTPRINT_HEIGHT = 0.004
-FOOTPRINT_OPACITY = 0.55
-
 #: How far the platform trace's colour is mixed towards white.
 PLATFORM_TRACE_LIGHTEN = 0.45
-
-#: Rotation taking three.js's y-axis cylinders onto the z axis.
-_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
 
 #: Arrays a Run needs to be drawn.
 NEEDED_ARRAYS = ("t", "q", "h", "s_d", "base")
 
+#: Fewest ticks a trace or a playback may be cut to (its first and last).
+MIN_DRAWN_TICKS = 2
+
 Labelled = Sequence["Run | tuple[str, Run]"]
-
-
-def _hex_rgb(color: str) -> tuple[float, float, float]:
-    text = color.lstrip("#")
-    if len(text) != 6 or any(c not in "0123456789abcdefABCDEF" for c in text):
-        raise ParameterError(f"colour {color!r} is not accepted; give it as '#rrggbb'")
-    return tuple(int(text[i : i + 2], 16) / 255.0 for i in (0, 2, 4))  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -192,33 +171,16 @@ class SceneOptions:
     colors: tuple[str, ...] = RUN_COLORS
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.strobe, int) and 0 <= self.strobe <= MAX_STROBE):
-            raise ParameterError(
-                f"strobe = {self.strobe!r} is not accepted; give a whole number of ghosts "
-                f"from 0 to {MAX_STROBE}"
-            )
-        if self.camera not in CAMERA_NAMES:
-            raise ParameterError(
-                f"camera {self.camera!r} is not a preset; choose from {', '.join(CAMERA_NAMES)}"
-            )
-        if not (_finite(self.ghost_opacity) and 0.0 < self.ghost_opacity <= 1.0):
-            raise ParameterError(
-                f"ghost_opacity = {self.ghost_opacity!r} is not accepted; it must be in (0, 1]"
-            )
+        check_integer("strobe", self.strobe, 0, MAX_STROBE)
+        check_choice("camera", self.camera, CAMERA_NAMES)
+        check_number("ghost_opacity", self.ghost_opacity, 0.0, 1.0, low_open=True)
         for key in ("max_trace_points", "max_frames"):
-            value = getattr(self, key)
-            if not (isinstance(value, int) and value >= 2):
-                raise ParameterError(f"{key} = {value!r} is not accepted; it must be an int ≥ 2")
-        if not (_finite(self.fps) and self.fps > 0):
-            raise ParameterError(f"fps = {self.fps!r} is not accepted; it must be a number > 0")
+            check_integer(key, getattr(self, key), MIN_DRAWN_TICKS)
+        check_number("fps", self.fps, 0.0, low_open=True)
         if not self.colors:
-            raise ParameterError("colors is empty; give at least one '#rrggbb' colour")
+            raise reject("colors", self.colors, "at least one '#rrggbb' colour")
         for color in self.colors:
-            _hex_rgb(color)
-
-
-def _finite(value: Any) -> bool:
-    return isinstance(value, (int, float)) and math.isfinite(value)
+            hex_rgb(color)
 
 
 @dataclass(frozen=True)
@@ -258,23 +220,6 @@ class LegendEntry:
 
 
 @dataclass(frozen=True)
-class CameraPreset:
-    """A camera placement.
-
-    Attributes:
-        name: One of :data:`CAMERA_NAMES`.
-        target: (3,) point the camera orbits and looks at (world frame) [m].
-        position: (3,) camera position (world frame) [m].
-        commands: The meshcat commands that place the camera.
-    """
-
-    name: str
-    target: tuple[float, float, float]
-    position: tuple[float, float, float]
-    commands: tuple[dict[str, Any], ...]
-
-
-@dataclass(frozen=True)
 class Scene:
     """A scene of Runs, ready for the live viewer or the static export.
 
@@ -305,62 +250,11 @@ class Scene:
         for preset in self.cameras:
             if preset.name == name:
                 return preset
-        raise ParameterError(
-            f"camera {name!r} is not a preset; choose from {', '.join(CAMERA_NAMES)}"
-        )
+        raise reject("camera", name, one_of(CAMERA_NAMES))
 
     def find(self, kind: str, path: str) -> list[dict[str, Any]]:
         """Return the commands of type ``kind`` (``set_object``, …) whose path is ``path``."""
         return [c for c in self.commands if c["type"] == kind and c["path"] == path]
-
-
-# --------------------------------------------------------------------- sampling
-
-
-def decimate(n_ticks: int, max_points: int) -> np.ndarray:
-    """Return at most ``max_points`` tick indices of ``n_ticks``, evenly spaced, ends included.
-
-    Args:
-        n_ticks: Number of ticks (≥ 0).
-        max_points: Largest number of indices (≥ 2).
-    """
-    if n_ticks <= max_points:
-        return np.arange(n_ticks)
-    return np.unique(np.round(np.linspace(0, n_ticks - 1, max_points)).astype(np.int64))
-
-
-def strobe_targets(progress: Sequence[np.ndarray], n: int) -> np.ndarray:
-    """Return ``n`` evenly spaced progress values s_j shared by every Run [m].
-
-    Args:
-        progress: Per Run, its (K,) progress s_d [m].
-        n: Number of targets (0 gives none, 1 the start of the shared range).
-    """
-    if n == 0:
-        return np.zeros(0)
-    starts = [float(s[0]) for s in progress]
-    ends = [float(np.max(s)) for s in progress]
-    lo, hi = max(starts), min(ends)
-    if hi < lo:
-        raise ParameterError(
-            f"the Runs share no progress range (starts {starts}, ends {ends} m); "
-            "draw their ghosts separately"
-        )
-    if n == 1:
-        return np.array([lo])
-    return np.linspace(lo, hi, n)
-
-
-def strobe_ticks(s_d: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Return, for each target s_j, the first tick whose running max of ``s_d`` reaches it.
-
-    Args:
-        s_d: (K,) progress along the path [m] (unwrapped; may dip back a little).
-        targets: (n,) progress values [m].
-    """
-    reached = np.maximum.accumulate(np.asarray(s_d, dtype=float))
-    ticks = np.searchsorted(reached, np.asarray(targets, dtype=float), side="left")
-    return np.minimum(ticks, reached.shape[0] - 1).astype(np.int64)
 
 
 def default_labels(runs: Sequence[Run]) -> list[str]:
@@ -374,65 +268,10 @@ def default_labels(runs: Sequence[Run]) -> list[str]:
     return labels
 
 
-# --------------------------------------------------------------------- commands
-
-
-def _path(text: str) -> MeshcatPath:
-    return MeshcatPath(tuple(p for p in text.split("/") if p))
-
-
-def _set_object(path: str, obj: mg.Object) -> dict[str, Any]:
-    return SetObject(set_uuids(obj, path), path=_path(path)).lower()
-
-
-def _set_transform(path: str, matrix: np.ndarray) -> dict[str, Any]:
-    lowered = SetTransform(np.asarray(matrix, dtype=float), _path(path)).lower()
-    lowered["matrix"] = [float(x) for x in lowered["matrix"]]
-    return lowered
-
-
-def _set_property(path: str, key: str, value: Any) -> dict[str, Any]:
-    return SetProperty(key, value, _path(path)).lower()
-
-
-def _line(points: np.ndarray, color: str) -> mg.Line:
-    geometry = mg.PointsGeometry(np.ascontiguousarray(points.T, dtype=np.float32))
-    return mg.Line(geometry, mg.LineBasicMaterial(color=color_int(_hex_rgb(color))))
-
-
-def _translation(p: Sequence[float]) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, 3] = p
-    return m
-
-
-def _lighten(color: str, amount: float) -> str:
-    rgb = np.array(_hex_rgb(color))
-    mixed = rgb + (1.0 - rgb) * amount
-    return f"#{color_int(mixed):06x}"
-
-
-@dataclass(frozen=True)
-class _Prepared:
-    """A Run checked and cut to its finite ticks, with its robot's visuals."""
-
-    key: str
-    label: str
-    color: str
-    run: Run
-    keep: np.ndarray  # ticks kept (finite rows)
-    visuals: RobotVisuals
-    joints: tuple[int, ...]  # joints drawn: those with visuals, and the root
-    root: int
-
-    def array(self, name: str) -> np.ndarray:
-        values = np.asarray(self.run[name])
-        return values if self.keep.size == values.shape[0] else values[self.keep]
-
-
 def _prepare(
     index: int, label: str, run: Run, color: str, cache: dict[str, RobotVisuals]
-) -> _Prepared:
+) -> PreparedRun:
+    """Check a Run, load its robot's visuals (once per robot) and keep its finite ticks."""
     missing = [key for key in NEEDED_ARRAYS if key not in run.arrays]
     if missing:
         raise RunFileError(f"Run {label!r} lacks the arrays {', '.join(missing)}")
@@ -462,71 +301,10 @@ def _prepare(
         )
     root = next(j for j in range(1, model.njoints) if model.parents[j] == 0)
     joints = tuple(sorted(set(visuals.joints) | {root}))
-    return _Prepared(f"run{index + 1}", label, color, run, keep, visuals, joints, root)
+    return PreparedRun(f"run{index + 1}", label, color, run, keep, visuals, joints, root)
 
 
-def _poses(prep: _Prepared, ticks: np.ndarray) -> np.ndarray:
-    """Return (len(ticks), len(joints), 4, 4) world poses oMi of the drawn joints."""
-    model = prep.visuals.robot.model
-    data = model.createData()
-    q = prep.array("q")
-    out = np.empty((len(ticks), len(prep.joints), 4, 4))
-    for i, k in enumerate(ticks):
-        pin.forwardKinematics(model, data, q[k])
-        for j, joint in enumerate(prep.joints):
-            out[i, j] = data.oMi[joint].homogeneous
-    return out
-
-
-def _joint_names(prep: _Prepared) -> list[str]:
-    model = prep.visuals.robot.model
-    return [safe_name(model.names[j]) for j in prep.joints]
-
-
-def _robot_commands(
-    prep: _Prepared,
-    group: str,
-    poses: np.ndarray,
-    *,
-    color: tuple[float, ...] | None,
-    opacity: float | None,
-    boxes: bool,
-) -> list[dict[str, Any]]:
-    """Commands drawing one copy of the robot under ``group`` at joint poses (J, 4, 4)."""
-    names = _joint_names(prep)
-    commands = []
-    for j, name in enumerate(names):
-        commands.append(_set_transform(f"{group}/{name}", poses[j]))
-    for visual in prep.visuals.visuals:
-        node = f"{group}/{names[prep.joints.index(visual.joint)]}/{visual.name}"
-        obj = visual_object(visual, node, color=color, opacity=opacity, as_box=boxes)
-        commands.append(SetObject(obj, path=_path(node)).lower())
-        commands.append(_set_transform(node, visual.placement))
-    return commands
-
-
-def _footprint(prep: _Prepared, group: str) -> list[dict[str, Any]]:
-    """A disc in the run colour around the base, on the floor, moving with the root joint."""
-    radius = 0.0
-    for visual in prep.visuals.visuals:
-        if visual.joint != prep.root:
-            continue
-        half = visual.box_size / 2.0
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        local = visual.box_center + corners * half
-        world = local @ visual.placement[:3, :3].T + visual.placement[:3, 3]
-        radius = max(radius, float(np.max(np.hypot(world[:, 0], world[:, 1]))))
-    radius = radius or 0.3
-    material = mg.MeshPhongMaterial(
-        color=color_int(_hex_rgb(prep.color)), opacity=FOOTPRINT_OPACITY, transparent=True
-    )
-    disc = mg.Mesh(mg.Cylinder(height=FOOTPRINT_HEIGHT, radius=radius), material)
-    node = f"{group}/{_joint_names(prep)[prep.joints.index(prep.root)]}/footprint"
-    lift = _translation([0.0, 0.0, FLOOR_LIFT + FOOTPRINT_HEIGHT / 2.0])
-    return [_set_object(node, disc), _set_transform(node, lift @ _Y_TO_Z)]
-
-
-def _desired_path(prep: _Prepared) -> tuple[str, np.ndarray]:
+def _desired_path(prep: PreparedRun) -> tuple[str, np.ndarray]:
     """Return (key, (N, 3) points) of the Run's path: the full path if it can be rebuilt."""
     spec = str((prep.run.scenario or {}).get("path", ""))
     try:
@@ -545,7 +323,8 @@ def _desired_path(prep: _Prepared) -> tuple[str, np.ndarray]:
         return f"{prep.key}:h_d", prep.array("h_d") if "h_d" in prep.run.arrays else prep.array("h")
 
 
-def _legend(prep: _Prepared) -> LegendEntry:
+def _legend(prep: PreparedRun) -> LegendEntry:
+    """Return the Run's legend line: its key figures from the summary."""
     s = prep.run.summary
     parts = []
     if s is not None:
@@ -557,49 +336,141 @@ def _legend(prep: _Prepared) -> LegendEntry:
     return LegendEntry(prep.key, prep.label, prep.color, ", ".join(parts))
 
 
-def _cameras(points: np.ndarray, height: float) -> tuple[np.ndarray, tuple[CameraPreset, ...]]:
-    """Return the scene centre (x, y, 0) and the camera presets framing ``points`` (N, 3).
+class _DrawnRun(NamedTuple):
+    """What one Run adds to a scene (see :func:`_draw_run`)."""
 
-    meshcat 0.3.2's orbit controls always look at the viewer's origin, so the
-    scene is shifted by −centre under :data:`ROOT` and the presets are offsets
-    from the origin; the presets report world coordinates.
-    """
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    center = np.array([(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, 0.0])
-    half = np.maximum((hi - lo) / 2.0, 0.25) * CAMERA_MARGIN + 0.4
-    tan = math.tan(math.radians(CAMERA_FOV) / 2.0)
-    top_height = max(half[1], half[0] / CAMERA_ASPECT) / tan + height
-    direction = np.asarray(CAMERA_3D_DIRECTION) / np.linalg.norm(CAMERA_3D_DIRECTION)
-    reach = math.sqrt(half[0] ** 2 + half[1] ** 2 + (height / 2.0) ** 2)
-    offsets = {
-        "3d": direction * (reach / tan) * CAMERA_3D_ZOOM,
-        "top": np.array([0.0, -1e-3 * top_height, top_height]),
-    }
-    presets = []
-    for name in CAMERA_NAMES:
-        offset = offsets[name]
-        # The camera sits in /Cameras/default/rotated (three.js, y up): a world
-        # offset (x, y, z) is (x, z, −y) there.
-        local = [float(offset[0]), float(offset[2]), float(-offset[1])]
-        commands = (
-            _set_transform("/Cameras/default", np.eye(4)),
-            _set_property("/Cameras/default/rotated/<object>", "position", local),
+    commands: list[dict[str, Any]]
+    ghosts: list[Ghost]
+    trace_ticks: np.ndarray
+    frame_ticks: np.ndarray
+    clips: dict[MeshcatPath, AnimationClip]
+    extent: list[np.ndarray]
+    height: float
+
+
+def _labelled(runs: Labelled, options: SceneOptions) -> tuple[list[str], list[Run]]:
+    """Return the label and the Run of each item (unlabelled ones from their scenario)."""
+    items = list(runs)
+    if not items:
+        raise ParameterError("no Run to draw; give at least one")
+    if len(items) > len(options.colors):
+        raise ParameterError(
+            f"{len(items)} Runs but {len(options.colors)} colours; give at most "
+            f"{len(options.colors)} Runs or more colours"
         )
-        presets.append(
-            CameraPreset(
-                name,
-                tuple(float(x) for x in center),
-                tuple(float(x) for x in center + offset),
-                commands,
-            )
+    plain = [item[1] if isinstance(item, tuple) else item for item in items]
+    defaults = default_labels(plain)
+    labels = [
+        str(item[0]) if isinstance(item, tuple) else defaults[i] for i, item in enumerate(items)
+    ]
+    return labels, plain
+
+
+def _path_commands(
+    preps: list[PreparedRun], options: SceneOptions
+) -> tuple[list[dict[str, Any]], list[np.ndarray]]:
+    """Draw each distinct desired path once; return the commands and the points drawn."""
+    paths: dict[str, np.ndarray] = {}
+    for prep in preps:
+        key, points = _desired_path(prep)
+        paths.setdefault(key, points)
+    commands, extent = [], []
+    for i, points in enumerate(paths.values()):
+        points = points[decimate(points.shape[0], options.max_trace_points)]
+        commands.append(set_object(f"{ROOT}/paths/{i}", line_object(points, PATH_COLOR)))
+        extent.append(points)
+    return commands, extent
+
+
+def _ghost_targets(preps: list[PreparedRun], options: SceneOptions) -> list[np.ndarray]:
+    """Return each Run's ghost targets s_j [m]: shared by all Runs when their progress overlaps."""
+    try:
+        targets = strobe_targets([p.array("s_d") for p in preps], options.strobe)
+        return [targets] * len(preps)
+    except ParameterError:
+        logger.warning("the Runs share no progress range; each gets its own ghost spacing")
+        return [strobe_targets([p.array("s_d")], options.strobe) for p in preps]
+
+
+def _playback(
+    prep: PreparedRun, group: str, options: SceneOptions
+) -> tuple[list[dict[str, Any]], np.ndarray, dict[MeshcatPath, AnimationClip]]:
+    """Draw the animated robot and its footprint; return the commands, keyframe ticks and clips."""
+    t = prep.array("t")
+    n = prep.keep.size
+    duration = float(t[-1] - t[0])
+    count = min(n, options.max_frames, math.floor(duration * options.fps) + 1)
+    frames = decimate(n, max(count, MIN_DRAWN_TICKS)) if n > 1 else np.arange(1)
+    poses = joint_poses(prep, frames)
+    commands = robot_commands(
+        prep, f"{group}/robot", poses[0], color=None, opacity=None, boxes=not options.meshes
+    )
+    commands += footprint(prep, f"{group}/robot")
+    key_times = [float((t[k] - t[0]) * options.fps) for k in frames]
+    clips: dict[MeshcatPath, AnimationClip] = {}
+    for j, name in enumerate(joint_names(prep)):
+        positions = [[float(x) for x in m[:3, 3]] for m in poses[:, j]]
+        quats = [[float(x) for x in pin.Quaternion(m[:3, :3]).coeffs()] for m in poses[:, j]]
+        clip = AnimationClip(fps=options.fps)
+        clip.tracks["position"] = AnimationTrack("position", "vector3", key_times, positions)
+        clip.tracks["quaternion"] = AnimationTrack("quaternion", "quaternion", key_times, quats)
+        clips[scene_path(f"{group}/robot/{name}")] = clip
+    return commands, prep.keep[frames], clips
+
+
+def _draw_run(r: int, prep: PreparedRun, targets: np.ndarray, options: SceneOptions) -> _DrawnRun:
+    """Draw Run ``r``: its two traces, its animated robot and its ghosts at ``targets`` [m]."""
+    group = f"{ROOT}/{prep.key}"
+    h, base = prep.array("h"), prep.array("base")
+    ticks = decimate(prep.keep.size, options.max_trace_points)
+    commands = [set_object(f"{group}/ee_trace", line_object(h[ticks], prep.color))]
+    floor = np.column_stack([base[ticks, 0], base[ticks, 1], np.full(len(ticks), FLOOR_LIFT)])
+    light = lighten(prep.color, PLATFORM_TRACE_LIGHTEN)
+    commands.append(set_object(f"{group}/platform_trace", line_object(floor, light)))
+    robot, frame_ticks, clips = _playback(prep, group, options)
+    commands += robot
+    g_ticks = strobe_ticks(prep.array("s_d"), targets)
+    g_poses = joint_poses(prep, g_ticks)
+    rgb = hex_rgb(prep.color)
+    ghosts = []
+    for g, (k, s) in enumerate(zip(g_ticks, targets, strict=True)):
+        path = f"{group}/ghosts/{g:02d}"
+        ghosts.append(Ghost(r, g, int(prep.keep[k]), float(s), path))
+        commands += robot_commands(
+            prep, path, g_poses[g], color=rgb, opacity=options.ghost_opacity, boxes=True
         )
-    return center, tuple(presets)
+    height = float(np.max(h[:, 2]))
+    return _DrawnRun(
+        commands, ghosts, prep.keep[ticks], frame_ticks, clips, [h[ticks], floor], height
+    )
 
 
-def _camera_object(far: float) -> dict[str, Any]:
-    camera = mg.PerspectiveCamera(fov=CAMERA_FOV, aspect=CAMERA_ASPECT, near=0.01, far=far)
-    camera.uuid = "mmqp-camera"
-    return SetObject(camera, path=_path("/Cameras/default/rotated")).lower()
+def _view_commands(
+    cameras: tuple[CameraPreset, ...], center: np.ndarray, options: SceneOptions
+) -> list[dict[str, Any]]:
+    """Shift the scene to the origin, set the camera and place it at the initial preset."""
+    shift = translation(-center)
+    commands = [
+        set_transform(ROOT, shift),
+        set_transform("/Axes", shift),  # the triad stays at the world origin
+    ]
+    reach = max(math.dist(c.target, c.position) for c in cameras)
+    commands.append(camera_object(far=max(100.0, 10.0 * reach)))
+    initial = next(c for c in cameras if c.name == options.camera)
+    return commands + list(initial.commands)
+
+
+def _title(
+    preps: list[PreparedRun], options: SceneOptions, targets: np.ndarray, ghosts: int
+) -> str:
+    """One line naming the robots, the paths and the ghosts' spacing."""
+    robots = sorted({p.visuals.robot.spec.name for p in preps})
+    path_names = sorted({str((p.run.scenario or {}).get("path", "?")) for p in preps})
+    title = f"mmqp: {', '.join(robots)} on {', '.join(path_names)}"
+    if options.strobe and ghosts:
+        spacing = (targets[-1] - targets[0]) / max(options.strobe - 1, 1)
+        title += f"; {options.strobe} ghosts per run, every {spacing:.2f} m of path"
+    return title
 
 
 def build_scene(runs: Labelled, options: SceneOptions | None = None) -> Scene:
@@ -616,120 +487,40 @@ def build_scene(runs: Labelled, options: SceneOptions | None = None) -> Scene:
         RobotModelError: A Run's robot cannot be loaded.
     """
     options = options or SceneOptions()
-    items = list(runs)
-    if not items:
-        raise ParameterError("no Run to draw; give at least one")
-    if len(items) > len(options.colors):
-        raise ParameterError(
-            f"{len(items)} Runs but {len(options.colors)} colours; give at most "
-            f"{len(options.colors)} Runs or more colours"
-        )
-    plain = [item[1] if isinstance(item, tuple) else item for item in items]
-    defaults = default_labels(plain)
-    labels = [
-        str(item[0]) if isinstance(item, tuple) else defaults[i] for i, item in enumerate(items)
-    ]
+    labels, plain = _labelled(runs, options)
     cache: dict[str, RobotVisuals] = {}
     preps = [_prepare(i, labels[i], run, options.colors[i], cache) for i, run in enumerate(plain)]
-
-    commands: list[dict[str, Any]] = []
-    commands += [
-        _set_property("/Background", "top_color", list(BACKGROUND[0])),
-        _set_property("/Background", "bottom_color", list(BACKGROUND[1])),
+    commands: list[dict[str, Any]] = [
+        set_property("/Background", "top_color", list(BACKGROUND[0])),
+        set_property("/Background", "bottom_color", list(BACKGROUND[1])),
     ]
-    extent: list[np.ndarray] = []
-    paths: dict[str, np.ndarray] = {}
-    for prep in preps:
-        key, points = _desired_path(prep)
-        paths.setdefault(key, points)
-    for i, points in enumerate(paths.values()):
-        points = points[decimate(points.shape[0], options.max_trace_points)]
-        commands.append(_set_object(f"{ROOT}/paths/{i}", _line(points, PATH_COLOR)))
-        extent.append(points)
-
-    try:
-        targets = strobe_targets([p.array("s_d") for p in preps], options.strobe)
-        shared = [targets] * len(preps)
-    except ParameterError:
-        logger.warning("the Runs share no progress range; each gets its own ghost spacing")
-        shared = [strobe_targets([p.array("s_d")], options.strobe) for p in preps]
-
-    ghosts: list[Ghost] = []
-    trace_ticks: list[np.ndarray] = []
-    frame_ticks: list[np.ndarray] = []
+    path_commands, extent = _path_commands(preps, options)
+    commands += path_commands
+    shared = _ghost_targets(preps, options)
+    drawn = [_draw_run(r, prep, shared[r], options) for r, prep in enumerate(preps)]
     clips: dict[MeshcatPath, AnimationClip] = {}
     height = 0.0
-    for r, prep in enumerate(preps):
-        group = f"{ROOT}/{prep.key}"
-        n = prep.keep.size
-        t, h, base = prep.array("t"), prep.array("h"), prep.array("base")
-        ticks = decimate(n, options.max_trace_points)
-        trace_ticks.append(prep.keep[ticks])
-        commands.append(_set_object(f"{group}/ee_trace", _line(h[ticks], prep.color)))
-        floor = np.column_stack([base[ticks, 0], base[ticks, 1], np.full(len(ticks), FLOOR_LIFT)])
-        light = _lighten(prep.color, PLATFORM_TRACE_LIGHTEN)
-        commands.append(_set_object(f"{group}/platform_trace", _line(floor, light)))
-        extent += [h[ticks], floor]
-        height = max(height, float(np.max(h[:, 2])))
-
-        # playback keyframes
-        duration = float(t[-1] - t[0])
-        count = min(n, options.max_frames, math.floor(duration * options.fps) + 1)
-        frames = decimate(n, max(count, 2)) if n > 1 else np.arange(1)
-        frame_ticks.append(prep.keep[frames])
-        poses = _poses(prep, frames)
-        commands += _robot_commands(
-            prep, f"{group}/robot", poses[0], color=None, opacity=None, boxes=not options.meshes
-        )
-        commands += _footprint(prep, f"{group}/robot")
-        key_times = [float((t[k] - t[0]) * options.fps) for k in frames]
-        for j, name in enumerate(_joint_names(prep)):
-            positions = [[float(x) for x in m[:3, 3]] for m in poses[:, j]]
-            quats = [[float(x) for x in pin.Quaternion(m[:3, :3]).coeffs()] for m in poses[:, j]]
-            clip = AnimationClip(fps=options.fps)
-            clip.tracks["position"] = AnimationTrack("position", "vector3", key_times, positions)
-            clip.tracks["quaternion"] = AnimationTrack("quaternion", "quaternion", key_times, quats)
-            clips[_path(f"{group}/robot/{name}")] = clip
-
-        # ghosts
-        g_ticks = strobe_ticks(prep.array("s_d"), shared[r])
-        g_poses = _poses(prep, g_ticks)
-        rgb = _hex_rgb(prep.color)
-        for g, (k, s) in enumerate(zip(g_ticks, shared[r], strict=True)):
-            path = f"{group}/ghosts/{g:02d}"
-            ghosts.append(Ghost(r, g, int(prep.keep[k]), float(s), path))
-            commands += _robot_commands(
-                prep, path, g_poses[g], color=rgb, opacity=options.ghost_opacity, boxes=True
-            )
-
-    center, cameras = _cameras(np.vstack(extent), height)
-    shift = _translation(-center)
-    commands.append(_set_transform(ROOT, shift))
-    commands.append(_set_transform("/Axes", shift))  # the triad stays at the world origin
-    reach = max(math.dist(c.target, c.position) for c in cameras)
-    commands.append(_camera_object(far=max(100.0, 10.0 * reach)))
-    initial = next(c for c in cameras if c.name == options.camera)
-    commands += list(initial.commands)
+    for run in drawn:
+        commands += run.commands
+        extent += run.extent
+        clips.update(run.clips)
+        height = max(height, run.height)
+    center, cameras = camera_presets(np.vstack(extent), height)
+    commands += _view_commands(cameras, center, options)
     commands.append(
         SetAnimation(
             Animation(clips=clips, default_framerate=options.fps), play=options.play
         ).lower()
     )
-
-    robots = sorted({p.visuals.robot.spec.name for p in preps})
-    path_names = sorted({str((p.run.scenario or {}).get("path", "?")) for p in preps})
-    title = f"mmqp: {', '.join(robots)} on {', '.join(path_names)}"
-    if options.strobe and ghosts:
-        spacing = (shared[0][-1] - shared[0][0]) / max(options.strobe - 1, 1)
-        title += f"; {options.strobe} ghosts per run, every {spacing:.2f} m of path"
+    ghosts = [g for run in drawn for g in run.ghosts]
     return Scene(
-        title=title,
+        title=_title(preps, options, shared[0], len(ghosts)),
         commands=tuple(commands),
         legend=tuple(_legend(p) for p in preps),
         cameras=cameras,
         camera=options.camera,
         ghosts=tuple(ghosts),
-        trace_ticks=tuple(trace_ticks),
-        frame_ticks=tuple(frame_ticks),
+        trace_ticks=tuple(run.trace_ticks for run in drawn),
+        frame_ticks=tuple(run.frame_ticks for run in drawn),
         fps=options.fps,
     )
