@@ -155,7 +155,9 @@ def test_the_scene_is_shifted_to_the_orbit_point_and_the_presets_frame_it(scene)
     assert above[2] > 2.0 and np.hypot(above[0], above[1]) < 1e-2 * above[2]  # looks down
     side = np.subtract(oblique.position, oblique.target)
     assert side[2] > 0 and np.hypot(side[0], side[1]) > side[2] / 2  # a 3D view
-    with pytest.raises(ParameterError, match=r"camera 'side' is not a preset; choose from 3d, top"):
+    with pytest.raises(
+        ParameterError, match=r"camera = 'side' is not accepted; accepted: one of 3d, top"
+    ):
         scene.preset("side")
 
 
@@ -287,16 +289,17 @@ def test_non_finite_ticks_are_left_out(runs, caplog):
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        (
-            {"strobe": -1},
-            r"strobe = -1 is not accepted; give a whole number of ghosts from 0 to 200",
-        ),
+        ({"strobe": -1}, r"strobe = -1 is not accepted; accepted: an integer in \[0, 200\]"),
         ({"strobe": 201}, r"strobe = 201 is not accepted"),
-        ({"camera": "side"}, r"camera 'side' is not a preset; choose from 3d, top"),
-        ({"ghost_opacity": 0.0}, r"ghost_opacity = 0.0 is not accepted; it must be in \(0, 1\]"),
-        ({"max_frames": 1}, r"max_frames = 1 is not accepted; it must be an int ≥ 2"),
-        ({"fps": 0}, r"fps = 0 is not accepted; it must be a number > 0"),
-        ({"colors": ("red",)}, r"colour 'red' is not accepted; give it as '#rrggbb'"),
+        ({"camera": "side"}, r"camera = 'side' is not accepted; accepted: one of 3d, top"),
+        (
+            {"ghost_opacity": 0.0},
+            r"ghost_opacity = 0.0 is not accepted; accepted: a number in \(0, 1\]",
+        ),
+        ({"max_frames": 1}, r"max_frames = 1 is not accepted; accepted: an integer >= 2"),
+        ({"fps": 0}, r"fps = 0 is not accepted; accepted: a number > 0"),
+        ({"colors": ("red",)}, r"colour = 'red' is not accepted; accepted: a hex colour '#rrggbb'"),
+        ({"colors": ()}, r"colors = \(\) is not accepted; accepted: at least one"),
     ],
 )
 def test_bad_options_are_refused_with_the_accepted_range(change, message):
@@ -415,7 +418,9 @@ def test_the_live_viewer_reports_a_port_in_use(runs):
         port = taken.getsockname()[1]
         with pytest.raises(viz.ViewerError, match=rf"could not start on 127.0.0.1 \(port {port}\)"):
             viz.LiveViewer(scene, port=port).start()
-    with pytest.raises(ParameterError, match=r"port = 0 is not accepted"):
+    with pytest.raises(
+        ParameterError, match=r"port = 0 is not accepted; accepted: an integer in \[1, 65535\]"
+    ):
         viz.LiveViewer(scene, port=0)
 
 

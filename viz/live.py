@@ -33,7 +33,8 @@ from typing import Any
 import umsgpack
 import zmq
 
-from mmqp.errors import MmqpError, ParameterError
+from mmqp.checks import accepted_number, reject
+from mmqp.errors import MmqpError
 
 from .page import live_html
 from .scene import ROOT, Scene
@@ -77,10 +78,8 @@ class LiveViewer:
 
     def __init__(self, scene: Scene, port: int | None = None) -> None:
         if port is not None and not (isinstance(port, int) and 1 <= port <= MAX_PORT):
-            raise ParameterError(
-                f"port = {port!r} is not accepted; give a TCP port from 1 to {MAX_PORT} "
-                "or none for a free one"
-            )
+            accepted = accepted_number(1, MAX_PORT, integer=True)
+            raise reject("port", port, f"{accepted} (a TCP port), or None for a free one")
         self.scene = scene
         self.port = port
         self.url: str | None = None
