@@ -28,6 +28,8 @@ import logging
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -38,6 +40,9 @@ from mmqp.resolve.qp import NATIVE_BACKENDS as QP_NATIVE  # backends with a nati
 
 from .common import interleaved, timing_stats
 from .states import BenchStates
+
+if TYPE_CHECKING:
+    from mmqp.robot import Robot
 
 __all__ = ["PinkTick", "measure_pink", "pink_available"]
 
@@ -94,6 +99,127 @@ class PinkTick:
             )  # fmt: skip
 
 
+class _Problems(NamedTuple):
+    """The states both tick methods are timed on: q (K, nq), b (K, 3) [m/s], v0, v_prev (K, n)."""
+
+    robot: Robot
+    T0: float
+    limits: Limits
+    qs: np.ndarray
+    bs: list[np.ndarray]
+    v0s: np.ndarray
+    vps: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Record:
+    """What the timed methods collect: split times [s], Pink's failures, mmqp's APIs."""
+
+    times: dict[str, list[float]] = field(default_factory=dict)
+    failures: dict[str, int] = field(default_factory=dict)
+    apis: dict[str, str] = field(default_factory=dict)  # label → the API mmqp solves through
+
+
+def _problems(states: BenchStates, count: int) -> _Problems:
+    """Pick ``count`` evenly spaced states and their task velocities b = J v_c."""
+    robot = states.sim.robot
+    idx = np.linspace(0, states.count - 1, min(count, states.count)).astype(int)
+    qs, vcs = states.q[idx], states.v_c[idx]
+    bs = [robot.jacobian(q) @ v for q, v in zip(qs, vcs, strict=True)]
+    limits = Limits.for_robot(robot)
+    return _Problems(robot, states.T0, limits, qs, bs, states.v0[idx], states.v_prev[idx])
+
+
+def _pink_method(problems: _Problems, backend: str, record: _Record) -> Callable[[int], None]:
+    """Return Pink's timed tick on state k (a failed solve is counted, not timed)."""
+    from pink.exceptions import NoSolutionFound as PinkNoSolution
+
+    pt = PinkTick(problems.robot.copy(), problems.T0, backend)
+    tick = record.times.setdefault(f"pink_tick/{backend}", [])
+    solve = record.times.setdefault(f"pink_solve/{backend}", [])
+    record.failures[backend] = 0
+    qs, bs, failures, clock = problems.qs, problems.bs, record.failures, time.perf_counter
+
+    def call(k: int) -> None:
+        t0 = clock()
+        pt.update(qs[k], bs[k])
+        t1 = clock()
+        try:
+            pt.solve()
+        except PinkNoSolution:  # its backend found no solution: not timed, counted
+            failures[backend] += 1
+            return
+        t2 = clock()
+        tick.append(t2 - t0)
+        solve.append(t2 - t1)
+
+    return call
+
+
+def _mmqp_method(
+    problems: _Problems, label: str, backend: str, native: bool | None, record: _Record
+) -> Callable[[int], None]:
+    """Return mmqp's timed QP tick on state k: kinematics + bounds + WeightedQP.solve."""
+    qp = WeightedQP(backend=backend, native=native, fallback="slack")
+    record.apis[label] = "native" if qp.native else "qpsolvers"
+    tick = record.times.setdefault(f"mmqp_tick/{label}", [])
+    solve = record.times.setdefault(f"mmqp_solve/{label}", [])
+    robot, limits, T0 = problems.robot, problems.limits, problems.T0
+    qs, bs, v0s, vps, clock = (
+        problems.qs,
+        problems.bs,
+        problems.v0s,
+        problems.vps,
+        time.perf_counter,
+    )
+
+    def call(k: int) -> None:
+        t0 = clock()
+        _h, J = robot.kinematics(qs[k])
+        bounds = limits.bounds(robot, qs[k], vps[k], T0)
+        t1 = clock()
+        qp.solve(J, bs[k], v0s[k], bounds)
+        t2 = clock()
+        tick.append(t2 - t0)
+        solve.append(t2 - t1)
+
+    return call
+
+
+def _run_quietly(methods: dict[str, Callable[[int], None]], count: int) -> None:
+    """Run the interleaved methods with the garbage collector paused and warnings muted.
+
+    Pink logs a warning on the root logger for every state a hair outside a joint
+    limit (the runs' position bounds hold to ~1e-4): they are kept out of the table.
+    """
+    previous = logging.root.manager.disable
+    logging.disable(logging.WARNING)
+    gc.collect()
+    gc.disable()
+    try:
+        interleaved(methods, count)  # the methods keep their own split times
+    finally:
+        gc.enable()
+        logging.disable(previous)
+
+
+def _row(label: str, backend: str, record: _Record) -> dict:
+    """Return the table row of one variant: the four timings, the two ratios, the failures."""
+    times = record.times
+    row = {
+        "backend": backend,
+        "mmqp_api": record.apis[label],
+        "pink_tick": timing_stats(times[f"pink_tick/{backend}"]),
+        "pink_solve": timing_stats(times[f"pink_solve/{backend}"]),
+        "mmqp_tick": timing_stats(times[f"mmqp_tick/{label}"]),
+        "mmqp_solve": timing_stats(times[f"mmqp_solve/{label}"]),
+    }
+    row["tick_ratio"] = row["pink_tick"]["median_us"] / row["mmqp_tick"]["median_us"]
+    row["solve_ratio"] = row["pink_solve"]["median_us"] / row["mmqp_solve"]["median_us"]
+    row["pink_failures"] = record.failures[backend]
+    return row
+
+
 def measure_pink(states: BenchStates, backends: tuple[str, ...], count: int) -> dict:
     """Time Pink's tick and mmqp's QP tick per backend on ``count`` states.
 
@@ -108,95 +234,17 @@ def measure_pink(states: BenchStates, backends: tuple[str, ...], count: int) -> 
         is the backend's name, or ``"<name> (qpsolvers)"`` for mmqp through
         qpsolvers where WeightedQP has a native path (daqp).
     """
-    from pink.exceptions import NoSolutionFound as PinkNoSolution
-
-    robot, T0 = states.sim.robot, states.T0
-    limits = Limits.for_robot(robot)
-    idx = np.linspace(0, states.count - 1, min(count, states.count)).astype(int)
-    qs, vcs, v0s, vps = states.q[idx], states.v_c[idx], states.v0[idx], states.v_prev[idx]
-    bs = [robot.jacobian(q) @ v for q, v in zip(qs, vcs, strict=True)]
-    clock = time.perf_counter
-    methods: dict[str, Callable[[int], None]] = {}
-    times: dict[str, list[float]] = {}
-    failures: dict[str, int] = {}
-    apis: dict[str, str] = {}  # label → the API mmqp's resolver solves through
+    problems = _problems(states, count)
+    record = _Record()
     # mmqp's variants: each backend as WeightedQP runs it (daqp natively), and a
     # backend with a native path also through qpsolvers, as Pink runs every backend
     variants = [(b, b, None) for b in backends] + [
         (f"{b} (qpsolvers)", b, False) for b in backends if b in QP_NATIVE
     ]
-
-    def pink_method(backend: str) -> Callable[[int], None]:
-        pt = PinkTick(robot.copy(), T0, backend)
-        tick, solve = (
-            times.setdefault(f"pink_tick/{backend}", []),
-            times.setdefault(f"pink_solve/{backend}", []),
-        )
-        failures[backend] = 0
-
-        def call(k: int) -> None:
-            t0 = clock()
-            pt.update(qs[k], bs[k])
-            t1 = clock()
-            try:
-                pt.solve()
-            except PinkNoSolution:  # its backend found no solution: not timed, counted
-                failures[backend] += 1
-                return
-            t2 = clock()
-            tick.append(t2 - t0)
-            solve.append(t2 - t1)
-
-        return call
-
-    def mmqp_method(label: str, backend: str, native: bool | None) -> Callable[[int], None]:
-        qp = WeightedQP(backend=backend, native=native, fallback="slack")
-        apis[label] = "native" if qp.native else "qpsolvers"
-        tick, solve = (
-            times.setdefault(f"mmqp_tick/{label}", []),
-            times.setdefault(f"mmqp_solve/{label}", []),
-        )
-
-        def call(k: int) -> None:
-            t0 = clock()
-            _h, J = robot.kinematics(qs[k])
-            bounds = limits.bounds(robot, qs[k], vps[k], T0)
-            t1 = clock()
-            qp.solve(J, bs[k], v0s[k], bounds)
-            t2 = clock()
-            tick.append(t2 - t0)
-            solve.append(t2 - t1)
-
-        return call
-
+    methods: dict[str, Callable[[int], None]] = {}
     for backend in backends:
-        methods[f"pink/{backend}"] = pink_method(backend)
+        methods[f"pink/{backend}"] = _pink_method(problems, backend, record)
     for label, backend, native in variants:
-        methods[f"mmqp/{label}"] = mmqp_method(label, backend, native)
-
-    # Pink logs a warning on the root logger for every state a hair outside a joint
-    # limit (the runs' position bounds hold to ~1e-4): keep them out of the table
-    previous = logging.root.manager.disable
-    logging.disable(logging.WARNING)
-    gc.collect()
-    gc.disable()
-    try:
-        interleaved(methods, len(idx))  # the methods keep their own split times
-    finally:
-        gc.enable()
-        logging.disable(previous)
-    out = {}
-    for label, backend, _native in variants:
-        row = {
-            "backend": backend,
-            "mmqp_api": apis[label],
-            "pink_tick": timing_stats(times[f"pink_tick/{backend}"]),
-            "pink_solve": timing_stats(times[f"pink_solve/{backend}"]),
-            "mmqp_tick": timing_stats(times[f"mmqp_tick/{label}"]),
-            "mmqp_solve": timing_stats(times[f"mmqp_solve/{label}"]),
-        }
-        row["tick_ratio"] = row["pink_tick"]["median_us"] / row["mmqp_tick"]["median_us"]
-        row["solve_ratio"] = row["pink_solve"]["median_us"] / row["mmqp_solve"]["median_us"]
-        row["pink_failures"] = failures[backend]
-        out[label] = row
-    return out
+        methods[f"mmqp/{label}"] = _mmqp_method(problems, label, backend, native, record)
+    _run_quietly(methods, len(problems.qs))
+    return {label: _row(label, backend, record) for label, backend, _native in variants}

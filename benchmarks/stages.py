@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import gc
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -112,50 +112,73 @@ def stage_controllers(states: BenchStates) -> dict[str, KinematicController]:
     }
 
 
-def _stage_methods(states: BenchStates) -> tuple[dict[str, Callable[[int], Any]], Callable]:
-    """Return the timed methods (name → f(state index)) and the untimed per-state hook."""
-    sim = states.sim
-    robot = sim.robot
-    model, data = robot.model, robot.model.createData()
-    fid, LWA = robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
-    secondary, T0 = sim.controller.secondary, states.T0
-    law = PseudoInverse(saturate=False)
-    saturated = PseudoInverse()
+class _Stage(NamedTuple):
+    """What the stages share: the robot, the resolvers and the states' precomputed data.
+
+    Attributes:
+        robot: The robot of the states.
+        secondary: The run's secondary objective (v0 = secondary(robot, q, J, sample)).
+        T0: Control period [s].
+        law: eq. (11) without saturation; saturated: with it.
+        limits: Velocity, position and acceleration limits of the robot.
+        eye: (n, n) identity, for the naive law.
+        qs, samples, v0s, vps: Per state: q (nq,), path sample, v0 (n,), v_prev (n,).
+        Js, bs, bounds: Per state: J (3, n), b = J v_c (3,) [m/s] and the bounds.
+    """
+
+    robot: Any
+    secondary: Any
+    T0: float
+    law: PseudoInverse
+    saturated: PseudoInverse
+    limits: Limits
+    eye: np.ndarray
+    qs: np.ndarray
+    samples: Any
+    v0s: np.ndarray
+    vps: np.ndarray
+    Js: list[np.ndarray]
+    bs: list[np.ndarray]
+    bounds: list[Any]
+
+
+def _stage(states: BenchStates) -> _Stage:
+    """Build the shared objects and precompute J, b and the bounds of every state."""
+    robot, T0 = states.sim.robot, states.T0
     limits = Limits.for_robot(robot)
-    # the slack retry answers should a state's bounds cut its task (none do: the
-    # states come from a QP run under the same bounds; qp_fallback_states counts them)
-    qp_solver, qp_tick_solver = WeightedQP(fallback="slack"), WeightedQP(fallback="slack")
-    builder = WeightedQP()
-    eye = np.eye(robot.n)
-    qs, samples, v0s, vps = states.q, states.samples, states.v0, states.v_prev
+    qs, vps = states.q, states.v_prev
     Js = [robot.jacobian(q) for q in qs]
     bs = [J @ v for J, v in zip(Js, states.v_c, strict=True)]
     bounds = [limits.bounds(robot, q, vp, T0) for q, vp in zip(qs, vps, strict=True)]
-    controllers = stage_controllers(states)
-    pinv_ctrl, qp_ctrl = controllers["pinv"], controllers["qp"]
-    compensator = Compensator(sim.tracking.compensator.model_fn, sim.scenario.W_v, T0)
+    return _Stage(
+        robot, states.sim.controller.secondary, T0, PseudoInverse(saturate=False),
+        PseudoInverse(), limits, np.eye(robot.n), qs, states.samples, states.v0, vps, Js, bs,
+        bounds,
+    )  # fmt: skip
 
-    # the plant replays the run's v_ref, starting again at q0 when the run's ticks run out
-    plant, meter = sim.tracking.plant, sim.tracking.meter
-    v_ref = states.run["v_ref"]
-    K = v_ref.shape[0]
-    plant.reset(sim.q0)
-    recorded = []
-    for k in range(K):  # one untimed pass: the samples the meter is timed on
-        step = plant.step(v_ref[k], T0)
-        recorded.append((step.tau, step.omega, step.alpha))
-    dt = plant.options.dt
 
-    def before(k: int) -> None:
-        if k % K == 0:
-            plant.reset(sim.q0)
-            compensator.reset()
-            meter.reset()
-
-    for k in range(min(200, len(qs))):  # the two forms of the law agree (not timed)
-        v = law.solve(Js[k], bs[k], v0s[k]).v
-        if np.abs(v - _naive_law(Js[k], bs[k], v0s[k], eye)).max() > NAIVE_AGREEMENT:
+def _check_naive_law(st: _Stage) -> None:
+    """Check (untimed) that eq. (11) and its ``np.linalg.pinv`` form agree on some states."""
+    for k in range(min(200, len(st.qs))):
+        v = st.law.solve(st.Js[k], st.bs[k], st.v0s[k]).v
+        naive = _naive_law(st.Js[k], st.bs[k], st.v0s[k], st.eye)
+        if np.abs(v - naive).max() > NAIVE_AGREEMENT:
             raise RuntimeError(f"state {k}: eq. (11) and its np.linalg.pinv form differ")
+
+
+def _component_methods(st: _Stage) -> dict[str, Callable[[int], Any]]:
+    """The stages of one tick taken apart: Pinocchio, v0, the laws, the bounds, the QP."""
+    robot, secondary, law, limits, eye, T0 = (
+        st.robot, st.secondary, st.law, st.limits, st.eye, st.T0,
+    )  # fmt: skip
+    qs, samples, v0s, vps, Js, bs, bounds = (
+        st.qs, st.samples, st.v0s, st.vps, st.Js, st.bs, st.bounds,
+    )  # fmt: skip
+    model, data = robot.model, robot.model.createData()
+    fid, LWA = robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+    # the slack retry answers should a state's bounds cut its task (none do: the
+    # states come from a QP run under the same bounds; qp_fallback_states counts them)
+    qp_solver, builder = WeightedQP(fallback="slack"), WeightedQP()
 
     def fk_J(k):
         J6 = pin.computeFrameJacobian(model, data, qs[k], fid, LWA)
@@ -164,6 +187,29 @@ def _stage_methods(states: BenchStates) -> tuple[dict[str, Callable[[int], Any]]
     def fk_J_frames(k):
         pin.framesForwardKinematics(model, data, qs[k])
         return data.oMf[fid].translation, pin.computeFrameJacobian(model, data, qs[k], fid, LWA)
+
+    return {
+        "fk_J": fk_J,
+        "fk_J_frames": fk_J_frames,
+        "kinematics": lambda k: robot.kinematics(qs[k]),
+        "v0": lambda k: secondary(robot, qs[k], Js[k], samples[k]),
+        "eq11": lambda k: law.solve(Js[k], bs[k], v0s[k]),
+        "eq11_naive": lambda k: _naive_law(Js[k], bs[k], v0s[k], eye),
+        "limits": lambda k: limits.bounds(robot, qs[k], vps[k], T0),
+        "qp_build": lambda k: builder.build(Js[k], bs[k], v0s[k], bounds[k]),
+        "qp_solve": lambda k: qp_solver.solve(Js[k], bs[k], v0s[k], bounds[k]),
+    }
+
+
+def _tick_methods(st: _Stage, states: BenchStates) -> dict[str, Callable[[int], Any]]:
+    """Whole ticks from q: the laws with kinematics and v0, and the two controllers."""
+    robot, secondary, law, saturated, limits, eye, T0 = (
+        st.robot, st.secondary, st.law, st.saturated, st.limits, st.eye, st.T0,
+    )  # fmt: skip
+    qs, samples, vps, bs = st.qs, st.samples, st.vps, st.bs
+    qp_tick_solver = WeightedQP(fallback="slack")
+    controllers = stage_controllers(states)
+    pinv_ctrl, qp_ctrl = controllers["pinv"], controllers["qp"]
 
     def eq11_tick(k):
         _h, J = robot.kinematics(qs[k])
@@ -185,27 +231,59 @@ def _stage_methods(states: BenchStates) -> tuple[dict[str, Callable[[int], Any]]
         v0 = secondary(robot, qs[k], J, samples[k])
         return saturated.solve(J, bs[k], v0, limits.bounds(robot, qs[k], vps[k], T0)).v
 
-    methods = {
-        "fk_J": fk_J,
-        "fk_J_frames": fk_J_frames,
-        "kinematics": lambda k: robot.kinematics(qs[k]),
-        "v0": lambda k: secondary(robot, qs[k], Js[k], samples[k]),
-        "eq11": lambda k: law.solve(Js[k], bs[k], v0s[k]),
-        "eq11_naive": lambda k: _naive_law(Js[k], bs[k], v0s[k], eye),
-        "limits": lambda k: limits.bounds(robot, qs[k], vps[k], T0),
-        "qp_build": lambda k: builder.build(Js[k], bs[k], v0s[k], bounds[k]),
-        "qp_solve": lambda k: qp_solver.solve(Js[k], bs[k], v0s[k], bounds[k]),
+    return {
         "eq11_tick": eq11_tick,
         "eq11_tick_naive": eq11_tick_naive,
         "qp_tick": qp_tick,
         "eq11_limits_tick": eq11_limits_tick,
         "control_tick_pinv": lambda k: pinv_ctrl.step(qs[k], states.s_prev[k], vps[k]),
         "control_tick_qp": lambda k: qp_ctrl.step(qs[k], states.s_prev[k], vps[k]),
-        "compensation": lambda k: compensator(qs[k], vps[k], states.v_c[k]),
+    }
+
+
+def _dynamics_methods(
+    states: BenchStates,
+) -> tuple[dict[str, Callable[[int], Any]], Callable[[int], None]]:
+    """The compensation of eq. (24), the plant and the meter on the run's v_ref; their reset hook.
+
+    The plant starts again at q0 when the run's ticks run out; the meter is timed
+    on the samples of one untimed pass of the plant.
+    """
+    sim, T0 = states.sim, states.T0
+    compensator = Compensator(sim.tracking.compensator.model_fn, sim.scenario.W_v, T0)
+    plant, meter = sim.tracking.plant, sim.tracking.meter
+    v_ref = states.run["v_ref"]
+    K = v_ref.shape[0]
+    plant.reset(sim.q0)
+    recorded = []
+    for k in range(K):  # one untimed pass: the samples the meter is timed on
+        step = plant.step(v_ref[k], T0)
+        recorded.append((step.tau, step.omega, step.alpha))
+    dt = plant.options.dt
+    qs, vps, v_c = states.q, states.v_prev, states.v_c
+
+    def before(k: int) -> None:
+        if k % K == 0:
+            plant.reset(sim.q0)
+            compensator.reset()
+            meter.reset()
+
+    methods = {
+        "compensation": lambda k: compensator(qs[k], vps[k], v_c[k]),
         "plant_step": lambda k: plant.step(v_ref[k % K], T0),
         "meter_step": lambda k: meter.add(*recorded[k % K], dt),
     }
     return methods, before
+
+
+def _stage_methods(states: BenchStates) -> tuple[dict[str, Callable[[int], Any]], Callable]:
+    """Return the timed methods (name → f(state index)) and the untimed per-state hook."""
+    st = _stage(states)
+    components = _component_methods(st)
+    ticks = _tick_methods(st, states)
+    dynamics, before = _dynamics_methods(states)
+    _check_naive_law(st)
+    return {**components, **ticks, **dynamics}, before
 
 
 def _count_fallbacks(states: BenchStates) -> int:

@@ -211,35 +211,37 @@ def _md_table(head: list[str], rows: list[list[str]]) -> list[str]:
     return lines + ["| " + " | ".join(row) + " |" for row in rows]
 
 
-def format_markdown(report: dict) -> str:
-    """Return the report's tables as Markdown (what the README shows)."""
-    m = report["machine"]
-    lines = [f"`mmqp bench` on {m['cpu']} ({m['cpus']} CPUs), {m['date'][:10]}.", ""]
-    robots = report.get("robots", {})
+def _md_stages(robots: dict) -> list[str]:
+    """The stage table and the ratio table, Markdown (none without stages)."""
     staged = {r: e["stages"] for r, e in robots.items() if "stages" in e}
-    if staged:
-        head = ["stage", *(f"{r} median / p99 [µs]" for r in staged)]
-        names = next(iter(staged.values()))["stages"]
-        rows = [
-            [f"`{name}`"]
-            + [
-                f"{_f(s['stages'][name]['median_us'])} / {_f(s['stages'][name]['p99_us'])}"
-                for s in staged.values()
-            ]
-            for name in names
+    if not staged:
+        return []
+    head = ["stage", *(f"{r} median / p99 [µs]" for r in staged)]
+    names = next(iter(staged.values()))["stages"]
+    rows = [
+        [f"`{name}`"]
+        + [
+            f"{_f(s['stages'][name]['median_us'])} / {_f(s['stages'][name]['p99_us'])}"
+            for s in staged.values()
         ]
-        lines += [*_md_table(head, rows), ""]
-        head = ["ratio", *staged, "target"]
-        first = next(iter(staged.values()))
-        rows = [
-            [name, *(f"{s['targets'][name]['value']:.2f}" for s in staged.values()),
-             first["targets"][name]["target"]]
-            for name in first["targets"]
-        ] + [
-            [name, *(f"{s['ratios'][name]:.2f}" for s in staged.values()), "-"]
-            for name in first["ratios"]
-        ]  # fmt: skip
-        lines += [*_md_table(head, rows), ""]
+        for name in names
+    ]
+    lines = [*_md_table(head, rows), ""]
+    head = ["ratio", *staged, "target"]
+    first = next(iter(staged.values()))
+    rows = [
+        [name, *(f"{s['targets'][name]['value']:.2f}" for s in staged.values()),
+         first["targets"][name]["target"]]
+        for name in first["targets"]
+    ] + [
+        [name, *(f"{s['ratios'][name]:.2f}" for s in staged.values()), "-"]
+        for name in first["ratios"]
+    ]  # fmt: skip
+    return [*lines, *_md_table(head, rows), ""]
+
+
+def _md_backends(robots: dict) -> list[str]:
+    """The backend table, Markdown: µs per API and problem set, worst errors, failures."""
     rows = []
     for robot, entry in robots.items():
         results = entry.get("backends", {}).get("results", {})
@@ -263,11 +265,16 @@ def format_markdown(report: dict) -> str:
                 _f(worst["max_bound_violation"], ".0e"),
                 str(sum(r["failures"] for r in present)),
             ])  # fmt: skip
-    if rows:
-        head = ["robot", "backend", "native µs (free)", "native µs (bound)",
-                "qpsolvers µs (free)", "qpsolvers µs (bound)", "max err",
-                "eq. residual", "bound violation", "failures"]  # fmt: skip
-        lines += [*_md_table(head, rows), ""]
+    if not rows:
+        return []
+    head = ["robot", "backend", "native µs (free)", "native µs (bound)",
+            "qpsolvers µs (free)", "qpsolvers µs (bound)", "max err",
+            "eq. residual", "bound violation", "failures"]  # fmt: skip
+    return [*_md_table(head, rows), ""]
+
+
+def _md_pink(robots: dict) -> list[str]:
+    """The Pink table, Markdown: both ticks, both solves and their ratios."""
     rows = [
         [robot, backend, _f(r["pink_tick"]["median_us"]), _f(r["mmqp_tick"]["median_us"]),
          f"{r['tick_ratio']:.2f}", _f(r["pink_solve"]["median_us"]),
@@ -275,24 +282,44 @@ def format_markdown(report: dict) -> str:
         for robot, entry in robots.items()
         for backend, r in entry.get("pink", {}).items()
     ]  # fmt: skip
-    if rows:
-        head = ["robot", "backend", "Pink tick µs", "mmqp tick µs", "ratio",
-                "Pink solve µs", "mmqp solve µs", "ratio"]  # fmt: skip
-        lines += [*_md_table(head, rows), ""]
+    if not rows:
+        return []
+    head = ["robot", "backend", "Pink tick µs", "mmqp tick µs", "ratio",
+            "Pink solve µs", "mmqp solve µs", "ratio"]  # fmt: skip
+    return [*_md_table(head, rows), ""]
+
+
+def _md_throughput(report: dict) -> list[str]:
+    """The simulation throughput table, Markdown (with ``mmqp compare`` if it was timed)."""
     th = report.get("throughput")
-    if th:
-        rows = [
-            [plant, f"{th[plant]['distance_m']:.0f} m", f"{th[plant]['simulated_s']:.1f} s",
-             f"{th[plant]['wall_s']:.2f} s", f"{th[plant]['real_time_factor']:.0f}×"]
-            for plant in ("kinematic", "dynamic")
-        ]  # fmt: skip
-        cmp = report.get("compare")
-        if cmp:
-            rows.append([f"`mmqp compare{' --quick' if cmp['quick'] else ''}` "
-                         f"({cmp['cells']} cells)", "-", f"{cmp['simulated_s']:.0f} s",
-                         f"{cmp['wall_s']:.1f} s", f"{cmp['real_time_factor']:.0f}×"])  # fmt: skip
-        head = ["simulation", "distance", "simulated", "wall", "real time"]
-        lines += _md_table(head, rows)
+    if not th:
+        return []
+    rows = [
+        [plant, f"{th[plant]['distance_m']:.0f} m", f"{th[plant]['simulated_s']:.1f} s",
+         f"{th[plant]['wall_s']:.2f} s", f"{th[plant]['real_time_factor']:.0f}×"]
+        for plant in ("kinematic", "dynamic")
+    ]  # fmt: skip
+    cmp = report.get("compare")
+    if cmp:
+        rows.append([f"`mmqp compare{' --quick' if cmp['quick'] else ''}` "
+                     f"({cmp['cells']} cells)", "-", f"{cmp['simulated_s']:.0f} s",
+                     f"{cmp['wall_s']:.1f} s", f"{cmp['real_time_factor']:.0f}×"])  # fmt: skip
+    head = ["simulation", "distance", "simulated", "wall", "real time"]
+    return _md_table(head, rows)
+
+
+def format_markdown(report: dict) -> str:
+    """Return the report's tables as Markdown (what the README shows)."""
+    m = report["machine"]
+    robots = report.get("robots", {})
+    lines = [
+        f"`mmqp bench` on {m['cpu']} ({m['cpus']} CPUs), {m['date'][:10]}.",
+        "",
+        *_md_stages(robots),
+        *_md_backends(robots),
+        *_md_pink(robots),
+        *_md_throughput(report),
+    ]
     return "\n".join(lines).rstrip() + "\n"
 
 
