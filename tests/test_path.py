@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import logging
 import math
 
@@ -724,3 +725,12 @@ def test_public_names_resolve() -> None:
     assert list(path_module.__all__) == sorted(path_module.__all__)
     for name in path_module.__all__:
         assert hasattr(path_module, name)
+
+
+@pytest.mark.parametrize("name", ["mmqp.curvature", "mmqp.nearest", "mmqp.pointset"])
+def test_the_modules_path_builds_on_export_sorted_names(name: str) -> None:
+    module = importlib.import_module(name)
+    kind = lambda n: (0 if n.isupper() else 1 if n[0].isupper() else 2, n)  # noqa: E731
+    assert module.__all__ == sorted(module.__all__, key=kind)
+    for attr in module.__all__:
+        assert hasattr(module, attr)

@@ -3,6 +3,7 @@
 Every backend is a real solver (no mocks); every random state is seeded.
 """
 
+import importlib
 import logging
 import math
 
@@ -479,6 +480,24 @@ def test_shape_errors(paper):
         qp.solve(J, b, v0, Bounds.symmetric(np.ones(3)))
     with pytest.raises(ParameterError, match="weights have 3 entries"):
         WeightedQP(weights=np.ones(3)).solve(J, b, v0, bounds)
+
+
+@pytest.mark.parametrize(
+    "name", ["mmqp.resolve.backends", "mmqp.resolve.native", "mmqp.resolve.workspace"]
+)
+def test_the_backend_modules_export_sorted_names(name):
+    module = importlib.import_module(name)
+    assert module.__all__ == sorted(module.__all__, key=isort_key)
+    for attr in module.__all__:
+        assert hasattr(module, attr)
+
+
+def test_names_moved_to_the_backend_modules_still_import_from_qp():
+    from mmqp.resolve import backends, native
+
+    for name in ("BACKEND_SETTINGS", "DEFAULT_BACKEND", "NATIVE_BACKENDS", "SolverNotFound"):
+        assert getattr(qp_module, name) is getattr(backends, name)
+    assert qp_module.DAQP_EXITFLAGS is native.DAQP_EXITFLAGS
 
 
 def test_module_exports_resolve_and_are_sorted():

@@ -338,3 +338,11 @@ def test_negative_armature_is_rejected():
         match=r"armature of 'joint1' = -1.0 is not accepted; accepted: a number >= 0 \[kg",
     ):
         RobotSpec(**{**spec.__dict__, "armature": (("joint1", -1.0),)})
+
+
+def test_the_model_steps_module_exports_sorted_names():
+    import mmqp.robot_model as steps
+
+    kind = lambda n: (0 if n.isupper() else 1 if n[0].isupper() else 2, n)  # noqa: E731
+    assert steps.__all__ == sorted(steps.__all__, key=kind)
+    assert all(hasattr(steps, name) for name in steps.__all__)

@@ -32,7 +32,8 @@ from viz.page import COMMANDS_VARIABLE, static_html
 from viz.scene import ROOT, SceneOptions, build_scene, decimate, strobe_targets, strobe_ticks
 
 VIZ_MODULES = ["viz", "viz.visuals", "viz.scene", "viz.page", "viz.live", "viz.server",
-               "viz.browser", "viz.make_screenshot"]  # fmt: skip
+               "viz.browser", "viz.make_screenshot", "viz.cameras", "viz.commands",
+               "viz.drawing", "viz.sampling"]  # fmt: skip
 
 STROBE = 7
 
