@@ -241,6 +241,7 @@ _BUILT_IN_ROBOTS = {
 ROBOTS: Registry[Callable[[], RobotSpec]] = Registry("robot", "mmqp.robots")
 for _name, (_factory, _doc) in _BUILT_IN_ROBOTS.items():
     ROBOTS.register(_name, _factory, doc=_doc)
+del _name, _factory, _doc
 
 #: The robots mmqp ships, by name (:func:`robot_names` adds the registered ones).
 ROBOT_NAMES = tuple(_BUILT_IN_ROBOTS)
@@ -261,7 +262,7 @@ def robot_spec(name: str) -> RobotSpec:
     try:
         factory = ROBOTS.get(name)
     except (ConfigError, RegistryError) as exc:
-        raise RobotModelError(str(exc)) from None
+        raise RobotModelError(str(exc)) from exc
     spec = factory()
     if not isinstance(spec, RobotSpec):
         raise RobotModelError(
