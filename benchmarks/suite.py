@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from mmqp.checks import check_integer, check_number, reject
 from mmqp.errors import ConfigError
 
 from .common import machine, quiet_stdout
@@ -50,6 +50,9 @@ SECTIONS = ("stages", "backends", "pink", "throughput", "compare")
 
 #: Robots measured.
 ROBOTS = ("paper", "tiago")
+
+#: Fewest states or problems a section may be given (a median and a p99 need two).
+MIN_COUNT = 2
 
 #: The note of a run without Pink.
 PINK_MISSING = 'pink skipped: pin-pink is not installed (pip install "mmqp[bench]")'
@@ -89,18 +92,13 @@ class BenchSettings:
                                       ("sections", self.sections, SECTIONS)):  # fmt: skip
             bad = [v for v in values if v not in accepted]
             if bad or not values:
-                raise ConfigError(
-                    f"{key} = {list(values)} is not accepted; choose one or more of "
-                    f"{', '.join(accepted)}"
+                raise reject(
+                    key, list(values), f"one or more of {', '.join(accepted)}", error=ConfigError
                 )
         for key in ("states", "backend_problems", "pink_states"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 2:
-                raise ConfigError(f"{key} = {value!r} is not accepted; give a whole number >= 2")
+            check_integer(key, getattr(self, key), MIN_COUNT, error=ConfigError)
         for key in ("run_distance", "sim_distance"):
-            value = getattr(self, key)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"{key} = {value!r} is not accepted; give a distance > 0 m")
+            check_number(key, getattr(self, key), 0.0, low_open=True, unit="m", error=ConfigError)
 
 
 #: The ``--quick`` settings: a smoke test of seconds (no comparison matrix).

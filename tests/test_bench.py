@@ -210,13 +210,19 @@ def test_the_plain_script_runs(tmp_path):
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"robots": ("rover",)}, "rover"),
-        ({"robots": ()}, "robots"),
-        ({"sections": ("stages", "speed")}, "speed"),
-        ({"states": 1}, "states = 1"),
-        ({"backend_problems": 2.5}, "backend_problems"),
-        ({"run_distance": -1.0}, "run_distance = -1.0"),
-        ({"sim_distance": math.inf}, "sim_distance"),
+        ({"robots": ("rover",)}, r"robots = \['rover'\] is not accepted; accepted: one or more"),
+        ({"robots": ()}, r"robots = \[\] is not accepted; accepted: one or more of paper, tiago"),
+        ({"sections": ("stages", "speed")}, r"sections = \['stages', 'speed'\] is not accepted"),
+        ({"states": 1}, r"states = 1 is not accepted; accepted: an integer >= 2"),
+        (
+            {"backend_problems": 2.5},
+            r"backend_problems = 2.5 is not accepted; accepted: an integer",
+        ),
+        (
+            {"run_distance": -1.0},
+            r"run_distance = -1.0 is not accepted; accepted: a number > 0 \[m\]",
+        ),
+        ({"sim_distance": math.inf}, r"sim_distance = inf is not accepted; accepted: a number > 0"),
     ],
 )
 def test_settings_reject_bad_values(changes, message):
