@@ -68,24 +68,35 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from .actuators import ActuatorTable, load_actuator_table
+from .checks import check_flag, check_number
 from .errors import ActuatorError, ParameterError
 from .resolve import Bounds
-from .robot import Robot
 from .weights import robot_actuators
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 __all__ = [
     "ACCEL_RISE_TIME",
     "ACCEL_SAMPLES",
     "ACCEL_SEED",
     "ACCEL_TORQUE_SHARE",
+    "DEFAULT_FAMILIES",
+    "LIMIT_FAMILIES",
     "Limits",
     "default_accel_limit",
 ]
+
+#: The bound families, in the order they are listed and applied.
+LIMIT_FAMILIES = ("velocity", "position", "acceleration")
+
+#: Families on by default: actuator speeds and joint ranges.
+DEFAULT_FAMILIES = ("velocity", "position")
 
 #: Fraction of each motor's continuous torque budgeted for acceleration.
 ACCEL_TORQUE_SHARE = 0.5
@@ -119,6 +130,8 @@ def _largest_mass_diagonal(robot: Robot) -> np.ndarray:
     The model's armature (rotor inertias a Robot may carry) is zeroed on a copy of
     the model, so the rotor terms come from the actuator table alone, once.
     """
+    import pinocchio as pin
+
     model = pin.Model(robot.model)
     model.armature[:] = 0.0
     data = model.createData()
@@ -174,8 +187,7 @@ def default_accel_limit(robot: Robot, table: ActuatorTable | None = None) -> np.
 
 
 def _check_flag(key: str, value: object) -> None:
-    if not isinstance(value, bool):
-        raise ParameterError(f"Limits.{key} = {value!r} is not accepted; it must be True or False")
+    check_flag(f"Limits.{key}", value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -274,14 +286,7 @@ class Limits:
             ParameterError: T0 is not a finite number > 0, q or v_prev has the wrong
                 shape or a non-finite entry, or accel_limit has not n entries.
         """
-        if (
-            isinstance(T0, bool)
-            or not isinstance(T0, (int, float))
-            or not (math.isfinite(T0) and T0 > 0)
-        ):
-            raise ParameterError(
-                f"T0 = {T0!r} is not accepted; the control period must be a finite number > 0 s"
-            )
+        check_number("T0", T0, 0.0, low_open=True, unit="s")
         n = robot.n
         # One scalar pass over these 8–10 floats: ~3× faster than NumPy's per-call overhead.
         if self.velocity:

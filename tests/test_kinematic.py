@@ -20,8 +20,8 @@ def straight_line(y=0.0, z=0.6, length=20.0):
 
 def start_off_the_line(robot, path, offset):
     """A configuration whose end effector is at path start + offset."""
+    from mmqp.build import initial_configuration
     from mmqp.secondary import max_manipulability_posture
-    from mmqp.sim import initial_configuration
 
     qa = max_manipulability_posture(robot, 0.6)
     moved = Path.from_points(path.points + offset, closed=False)
@@ -100,7 +100,7 @@ def test_gains_outside_the_open_unit_interval_are_rejected(bad):
 
 
 def test_gains_must_be_three(paper):
-    with pytest.raises(ParameterError, match=r"must be 3 numbers"):
+    with pytest.raises(ParameterError, match=r"W_m = .* is not accepted; accepted: 3 numbers"):
         check_gains((0.5, 0.5))
 
 

@@ -79,6 +79,7 @@ import qpsolvers
 
 from ..checks import reject
 from ..errors import MmqpError
+from .base import DEFAULT_BACKEND  # the one definition; why daqp: the module docstring
 from .workspace import Workspace
 
 __all__ = [
@@ -93,9 +94,6 @@ __all__ = [
     "resolve_backend",
     "solve_with_qpsolvers",
 ]
-
-#: Backend used when none is named (see the module docstring for the measurement).
-DEFAULT_BACKEND = "daqp"
 
 #: Backends with a native (no qpsolvers) path.
 NATIVE_BACKENDS = ("daqp",)

@@ -51,13 +51,13 @@ import logging
 import math
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import qpsolvers
 
 from ..checks import check_choice, check_flag, check_number, reject
-from ..errors import MmqpError, ParameterError
+from ..errors import ParameterError
 from .backends import (
     BACKEND_ALIASES,
     BACKEND_SETTINGS,
@@ -70,10 +70,14 @@ from .backends import (
     resolve_backend,
     solve_with_qpsolvers,
 )
-from .base import Bounds, Resolution, Resolver
+from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver
 from .native import DAQP_EXITFLAGS, solve_daqp
 from .pseudoinverse import PseudoInverse
 from .workspace import Workspace
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+    from ..scenario import Scenario
 
 __all__ = [
     "BACKEND_ALIASES",
@@ -92,6 +96,7 @@ __all__ = [
     "SolverNotFound",
     "WeightedQP",
     "available_backends",
+    "from_scenario",
 ]
 
 logger = logging.getLogger(__name__)
@@ -107,25 +112,6 @@ SLACK_TOLERANCE = 1e-4
 
 #: Largest accepted residual of J v (+ σ) = b and of the bounds, relative to 1 + data size.
 FEASIBILITY_TOLERANCE = 1e-6
-
-#: What to do when the backend fails.
-FALLBACKS = ("raise", "slack", "pinv")
-
-
-class NoSolutionFound(MmqpError):
-    """A backend returned no usable solution for one tick.
-
-    Attributes:
-        problem: The ``qpsolvers.Problem`` it was given (a copy, safe to keep).
-        status: The backend's status (e.g. ``"daqp exitflag -1 (infeasible)"``).
-        backend: The backend's name.
-    """
-
-    def __init__(self, message: str, problem: qpsolvers.Problem, status: str, backend: str) -> None:
-        super().__init__(message)
-        self.problem = problem
-        self.status = status
-        self.backend = backend
 
 
 class WeightedQP(Resolver):
@@ -437,3 +423,18 @@ class WeightedQP(Resolver):
             result.status,
         )
         return Resolution(result.v, result.active, None, time.perf_counter() - t0, "fallback-pinv")
+
+
+def from_scenario(scenario: Scenario, robot: Robot) -> WeightedQP:
+    """The weighted QP mirror of eq. (11) with the scenario's backend, slack and fallback.
+
+    Registered as the resolver ``qp``.
+    """
+    from ..weights import scenario_weights
+
+    return WeightedQP(
+        weights=scenario_weights(scenario, robot),
+        backend=scenario.solver,
+        slack=scenario.slack,
+        fallback=scenario.fallback,
+    )
