@@ -154,9 +154,9 @@ class DynamicTracking:
 @PLANTS.register("dynamic")
 def dynamic_tracking(scenario: Scenario, robot: Robot) -> DynamicTracking:
     """Rigid-body dynamics, servo velocity loops, skid-steer ground forces and the energy meter."""
-    from .dynamic import Compensator
+    from .dynamic import Compensator, InputModel
     from .energy import EnergyMeter, EnergyModel
-    from .plant import InputModel, Plant, PlantOptions
+    from .plant import Plant, PlantOptions
 
     table = robot.actuators()
     if table is None:

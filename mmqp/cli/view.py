@@ -9,6 +9,9 @@ from pathlib import Path as FilePath
 from ..errors import MmqpError
 from ._shared import EXIT_OK, _DefaultsFormatter
 
+#: The parser and command functions are private: ``mmqp.cli`` assembles them.
+__all__: list[str] = []
+
 
 def _add_view_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
