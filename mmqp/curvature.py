@@ -15,7 +15,7 @@ length s of the polyline; :func:`curvature_profile` turns them into what a
 The module knows nothing about paths as values, only about arrays of points.
 
 Where this departs from the printed paper (Acosta Núñez et al. 2019, see
-``paper/ERRATA.md``):
+docs/model.md, "Where mmqp departs from the paper"):
 
 * §4.1.2 / eq. (3): Γ is the **curvature** κ = |ṗ×p̈|/|ṗ|³ in 1/m (the paper
   calls it "radius of curvature").
