@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import logging
 import math
 
@@ -357,7 +358,9 @@ def test_sample_interpolates_and_takes_direction_from_nearer_point() -> None:
 
 def test_sample_rejects_non_finite() -> None:
     path = preset("circle")
-    with pytest.raises(ParameterError, match="nan"):
+    with pytest.raises(
+        ParameterError, match=r"s = nan is not accepted; accepted: a finite number \[m\]"
+    ):
         path.sample(float("nan"))
 
 
@@ -473,13 +476,21 @@ def test_nearest_window_longer_than_a_lap() -> None:
 
 
 def test_nearest_rejects_bad_arguments(ellipse: Path) -> None:
-    with pytest.raises(ParameterError, match=r"shape \(2,\)"):
+    with pytest.raises(
+        ParameterError, match=r"h = \[1.0, 2.0\] is not accepted; accepted: a \(3,\) point"
+    ):
         ellipse.nearest([1.0, 2.0], 0.0)
-    with pytest.raises(ParameterError, match="finite"):
+    with pytest.raises(
+        ParameterError, match=r"h = \[1.0, nan, 0.6\] is not accepted; accepted: a \(3,\) finite"
+    ):
         ellipse.nearest([1.0, float("nan"), 0.6], 0.0)
-    with pytest.raises(ParameterError, match="ahead=-1"):
+    with pytest.raises(
+        ParameterError, match=r"ahead = -1.0 is not accepted; accepted: a number >= 0 \[m\]"
+    ):
         ellipse.nearest([1.0, 2.0, 0.6], 0.0, ahead=-1.0)
-    with pytest.raises(ParameterError, match="s_prev"):
+    with pytest.raises(
+        ParameterError, match=r"s_prev = inf is not accepted; accepted: a finite number \[m\]"
+    ):
         ellipse.nearest([1.0, 2.0, 0.6], float("inf"))
 
 
@@ -509,7 +520,7 @@ def test_resampled_lies_on_the_same_polyline(chair: Path) -> None:
 
 
 def test_resampled_rejects_bad_input(sine: Path) -> None:
-    with pytest.raises(PathError, match="n >= 3; got 2"):
+    with pytest.raises(PathError, match=r"n = 2 is not accepted; accepted: an integer >= 3"):
         sine.resampled(2)
     with pytest.raises(PathError, match="warp"):
         sine.resampled(10, warp=lambda u: 1.0 - u)
@@ -590,7 +601,9 @@ def test_closed_auto_detection_and_override() -> None:
 
 
 def test_reference_axis_validation() -> None:
-    with pytest.raises(PathError, match=r"reference_axis.*\[0.0, 0.0, 0.0\]"):
+    with pytest.raises(
+        PathError, match=r"reference_axis = \[0.0, 0.0, 0.0\] is not accepted; accepted: a \(3,\)"
+    ):
         Path.from_points(SQUARE, reference_axis=(0.0, 0.0, 0.0))
     with pytest.raises(PathError, match="reference_axis"):
         Path.from_points(SQUARE, reference_axis=(1.0, 0.0))
@@ -712,3 +725,12 @@ def test_public_names_resolve() -> None:
     assert list(path_module.__all__) == sorted(path_module.__all__)
     for name in path_module.__all__:
         assert hasattr(path_module, name)
+
+
+@pytest.mark.parametrize("name", ["mmqp.curvature", "mmqp.nearest", "mmqp.pointset"])
+def test_the_modules_path_builds_on_export_sorted_names(name: str) -> None:
+    module = importlib.import_module(name)
+    kind = lambda n: (0 if n.isupper() else 1 if n[0].isupper() else 2, n)  # noqa: E731
+    assert module.__all__ == sorted(module.__all__, key=kind)
+    for attr in module.__all__:
+        assert hasattr(module, attr)

@@ -3,6 +3,7 @@
 Every backend is a real solver (no mocks); every random state is seeded.
 """
 
+import importlib
 import logging
 import math
 
@@ -436,17 +437,29 @@ def test_osqp_settings_are_the_documented_tight_ones():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"weights": [1.0, -1.0]}, "weights"),
+        (
+            {"weights": [1.0, -1.0]},
+            r"weights = \[1.0, -1.0\] is not accepted; accepted: a \(n,\) array",
+        ),
         ({"weights": [1.0, math.nan]}, "weights"),
         ({"weights": np.ones((2, 2))}, "weights"),
-        ({"slack_weight": 0.0}, "slack_weight"),
-        ({"slack_weight": math.inf}, "slack_weight"),
-        ({"active_tolerance": -1.0}, "active_tolerance"),
-        ({"fallback": "retry"}, "fallback = 'retry'.*raise, slack, pinv"),
-        ({"slack": 1}, "slack"),
-        ({"warm_start": "yes"}, "warm_start"),
-        ({"backend": "quadprog", "native": True}, "native = True.*daqp"),
-        ({"backend": 3}, "backend"),
+        ({"slack_weight": 0.0}, r"slack_weight = 0.0 is not accepted; accepted: a number > 0$"),
+        ({"slack_weight": math.inf}, r"slack_weight = inf is not accepted; accepted: a number > 0"),
+        (
+            {"active_tolerance": -1.0},
+            r"active_tolerance = -1.0 is not accepted; accepted: a number >= 0",
+        ),
+        (
+            {"fallback": "retry"},
+            "fallback = 'retry' is not accepted; accepted: one of raise, slack, pinv",
+        ),
+        ({"slack": 1}, "slack = 1 is not accepted; accepted: true or false"),
+        ({"warm_start": "yes"}, "warm_start = 'yes' is not accepted; accepted: true or false"),
+        (
+            {"backend": "quadprog", "native": True},
+            "native = True is not accepted; accepted: None or False.*daqp",
+        ),
+        ({"backend": 3}, r"backend = 3 is not accepted; accepted: a QP backend name"),
     ],
 )
 def test_parameter_errors(kwargs, match):
@@ -467,6 +480,24 @@ def test_shape_errors(paper):
         qp.solve(J, b, v0, Bounds.symmetric(np.ones(3)))
     with pytest.raises(ParameterError, match="weights have 3 entries"):
         WeightedQP(weights=np.ones(3)).solve(J, b, v0, bounds)
+
+
+@pytest.mark.parametrize(
+    "name", ["mmqp.resolve.backends", "mmqp.resolve.native", "mmqp.resolve.workspace"]
+)
+def test_the_backend_modules_export_sorted_names(name):
+    module = importlib.import_module(name)
+    assert module.__all__ == sorted(module.__all__, key=isort_key)
+    for attr in module.__all__:
+        assert hasattr(module, attr)
+
+
+def test_names_moved_to_the_backend_modules_still_import_from_qp():
+    from mmqp.resolve import backends, native
+
+    for name in ("BACKEND_SETTINGS", "DEFAULT_BACKEND", "NATIVE_BACKENDS", "SolverNotFound"):
+        assert getattr(qp_module, name) is getattr(backends, name)
+    assert qp_module.DAQP_EXITFLAGS is native.DAQP_EXITFLAGS
 
 
 def test_module_exports_resolve_and_are_sorted():
