@@ -70,7 +70,7 @@ from .backends import (
     resolve_backend,
     solve_with_qpsolvers,
 )
-from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver
+from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver, Status
 from .native import DAQP_EXITFLAGS, solve_daqp
 from .pseudoinverse import PseudoInverse
 from .workspace import Workspace
@@ -389,8 +389,9 @@ class WeightedQP(Resolver):
         else:
             tol = self.active_tolerance
             active = (v - bounds.lower <= tol) | (bounds.upper - v <= tol)
-        if sigma is not None and status == "ok" and np.abs(sigma).max() > SLACK_TOLERANCE:
-            status = "slack"
+        status = Status(status)
+        if sigma is not None and status is Status.OK and np.abs(sigma).max() > SLACK_TOLERANCE:
+            status = Status.SLACK
         return Resolution(v, active, sigma, time.perf_counter() - t0, status)
 
     def _fall_back(
@@ -412,7 +413,7 @@ class WeightedQP(Resolver):
                 self.slack_weight,
             )
             x, ws, _ = self._solve(J, b, v0, bounds, slack=True)
-            return self._resolution(x, ws, bounds, "fallback-slack", t0)
+            return self._resolution(x, ws, bounds, Status.FALLBACK_SLACK, t0)
         result = self._pinv.solve(J, b, v0, bounds)
         if not math.isfinite(np.dot(result.v, result.v)):
             raise failure  # e.g. NaN in J or b: the closed form cannot help either
@@ -422,7 +423,8 @@ class WeightedQP(Resolver):
             failure.status,
             result.status,
         )
-        return Resolution(result.v, result.active, None, time.perf_counter() - t0, "fallback-pinv")
+        elapsed = time.perf_counter() - t0
+        return Resolution(result.v, result.active, None, elapsed, Status.FALLBACK_PINV)
 
 
 def from_scenario(scenario: Scenario, robot: Robot) -> WeightedQP:
