@@ -53,6 +53,7 @@ def quick(tmp_path_factory):
 
 
 # ---------------------------------------------------------------------- the smoke test
+@pytest.mark.slow
 def test_quick_bench_passes_and_writes_its_files(quick):
     code, out, report = quick
     assert code == 0
@@ -70,6 +71,7 @@ def test_quick_bench_passes_and_writes_its_files(quick):
         assert f"| `{name}` |" in markdown
 
 
+@pytest.mark.slow
 def test_every_backend_returns_a_correct_solution(quick):
     _code, _out, report = quick
     names = backend_names()
@@ -92,6 +94,7 @@ def test_every_backend_returns_a_correct_solution(quick):
                     assert row["n"] == section["sets"][problems]
 
 
+@pytest.mark.slow
 def test_stage_figures_are_complete_and_consistent(quick):
     _code, _out, report = quick
     for robot in ("paper", "tiago"):
@@ -110,6 +113,7 @@ def test_stage_figures_are_complete_and_consistent(quick):
         assert set(st["ratios"]) == set(RATIOS)
 
 
+@pytest.mark.slow
 def test_pink_and_throughput_sections(quick):
     _code, _out, report = quick
     for robot in ("paper", "tiago"):
@@ -134,6 +138,7 @@ def test_pink_and_throughput_sections(quick):
     assert "compare" not in report  # the quick settings leave the matrix out
 
 
+@pytest.mark.slow
 def test_csv_agrees_with_json(quick):
     _code, out, report = quick
     with open(out / "bench.csv", newline="") as f:
@@ -154,6 +159,7 @@ def test_csv_agrees_with_json(quick):
     assert all(r["correct"] == "True" for r in backend_rows)
 
 
+@pytest.mark.slow
 def test_a_solution_off_its_bounds_fails_the_bench(monkeypatch):
     # with bounds active proxqp stops ~1e-10 inside: held to 1e-14 it is flagged there too
     monkeypatch.setattr(bench_backends, "BOUND_TOLERANCE", 1e-14)
@@ -165,6 +171,7 @@ def test_a_solution_off_its_bounds_fails_the_bench(monkeypatch):
     assert "paper daqp/native/bound" not in bad  # daqp's residuals are ~1e-15
 
 
+@pytest.mark.slow
 def test_a_wrong_solution_fails_the_bench(tmp_path, monkeypatch):
     # proxqp stops ~1e-10 from eq. (11): held to 1e-14 it is "wrong", and the bench says so
     monkeypatch.setattr(bench_backends, "DEFAULT_TOLERANCE", 1e-14)
@@ -178,6 +185,7 @@ def test_a_wrong_solution_fails_the_bench(tmp_path, monkeypatch):
     assert "NOT correct" in (tmp_path / "bench.txt").read_text()
 
 
+@pytest.mark.slow
 def test_an_interrupted_bench_keeps_the_finished_sections(tmp_path):
     def progress(step):
         if step.startswith("tiago"):
@@ -194,6 +202,7 @@ def test_an_interrupted_bench_keeps_the_finished_sections(tmp_path):
     assert "interrupted" in files["txt"].read_text()
 
 
+@pytest.mark.slow
 def test_the_plain_script_runs(tmp_path):
     cmd = [sys.executable, str(ROOT / "benchmarks" / "bench.py"), "--quick", "--sections",
            "stages", "--robots", "paper", "--states", "40", "--out", str(tmp_path),
@@ -262,6 +271,7 @@ def test_timing_stats_of_durations():
     assert empty["n"] == 0 and math.isnan(empty["median_us"])
 
 
+@pytest.mark.slow
 def test_states_come_from_a_run_and_meet_their_bounds():
     states = real_run_states("paper", 300, distance=2.0)
     assert states.count >= 300
@@ -288,6 +298,7 @@ def test_states_come_from_a_run_and_meet_their_bounds():
     assert controllers["qp"].limits.acceleration and not controllers["pinv"].limits.acceleration
 
 
+@pytest.mark.slow
 def test_a_run_that_did_not_complete_stops_the_bench():
     pressed = []
 
@@ -319,6 +330,7 @@ def test_accuracy_measures_error_residual_and_violation():
     assert _accuracy(problem, np.array([np.nan, 0.0]), ref) is None
 
 
+@pytest.mark.slow
 def test_an_error_keeps_the_finished_sections(monkeypatch):
     from mmqp.benchmarks import throughput
 

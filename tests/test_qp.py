@@ -62,6 +62,13 @@ def resolvers():
 RESOLVERS = resolvers()
 RESOLVER_IDS = [name for name, _ in RESOLVERS]
 
+#: Backends whose 1,000-state mirror check takes seconds: run it in the slow set only.
+SLOW_BACKENDS = ("osqp", "clarabel")
+MIRRORED = [
+    pytest.param(name, kwargs, id=name, marks=[pytest.mark.slow] * (name in SLOW_BACKENDS))
+    for name, kwargs in RESOLVERS
+]
+
 
 def backend_of(kwargs):
     return kwargs["backend"]
@@ -94,7 +101,7 @@ def mirror_states(robots):
 
 
 # ---------------------------------------------------------------------- eq. (11)
-@pytest.mark.parametrize(("name", "kwargs"), RESOLVERS, ids=RESOLVER_IDS)
+@pytest.mark.parametrize(("name", "kwargs"), MIRRORED)
 @pytest.mark.parametrize("robot_name", ["paper", "tiago"])
 def test_identity_qp_is_eq_11(mirror_states, robot_name, name, kwargs):
     qp = WeightedQP(**kwargs)

@@ -97,6 +97,7 @@ def test_every_public_name_resolves_and_all_is_sorted(name):
 # ------------------------------------------------------------------------ ghosts
 
 
+@pytest.mark.slow
 def test_ghosts_stand_at_even_arc_length_and_at_the_same_path_points(runs, scene):
     assert len(scene.ghosts) == 2 * STROBE
     for r in (0, 1):
@@ -123,6 +124,7 @@ def test_ghosts_stand_at_even_arc_length_and_at_the_same_path_points(runs, scene
         assert abs(runs[0]["s_d"][ga.tick] - runs[1]["s_d"][gb.tick]) <= steps
 
 
+@pytest.mark.slow
 def test_every_ghost_link_is_where_pinocchio_puts_it(runs, scene, robots):
     robot = robots["paper"].copy()
     geom = geometry_model(robot)
@@ -146,6 +148,7 @@ def test_every_ghost_link_is_where_pinocchio_puts_it(runs, scene, robots):
     assert checked == 2 * STROBE * len(geom.geometryObjects)
 
 
+@pytest.mark.slow
 def test_the_scene_is_shifted_to_the_orbit_point_and_the_presets_frame_it(scene):
     shift = transform(scene, ROOT)
     assert np.allclose(shift[:3, :3], np.eye(3)) and shift[2, 3] == 0.0
@@ -162,6 +165,7 @@ def test_the_scene_is_shifted_to_the_orbit_point_and_the_presets_frame_it(scene)
         scene.preset("side")
 
 
+@pytest.mark.slow
 def test_the_robot_is_animated_through_pinocchio_poses_in_run_time(runs, scene, robots):
     robot = robots["paper"].copy()
     data = robot.model.createData()
@@ -187,6 +191,7 @@ def test_the_robot_is_animated_through_pinocchio_poses_in_run_time(runs, scene, 
                 assert np.allclose(pin.Quaternion(w, x, y, z).matrix(), pose.rotation)
 
 
+@pytest.mark.slow
 def test_traces_and_path_are_the_runs_arrays(runs, scene):
     for r, run in enumerate(runs):
         ticks = scene.trace_ticks[r]
@@ -200,6 +205,7 @@ def test_traces_and_path_are_the_runs_arrays(runs, scene):
     assert not scene.find("set_object", f"{ROOT}/paths/1")  # both runs share one path
 
 
+@pytest.mark.slow
 def test_legend_names_each_run_with_its_colour(scene):
     assert [e.label for e in scene.legend] == ["law", "qp"]
     assert [e.color for e in scene.legend] == list(viz.RUN_COLORS[:2])
@@ -209,6 +215,7 @@ def test_legend_names_each_run_with_its_colour(scene):
         assert f'style="background:{entry.color}"' in html and entry.label in html
 
 
+@pytest.mark.slow
 def test_the_export_is_self_contained_and_deterministic(runs, scene):
     html = static_html(scene)
     assert not re.search(r"<script[^>]+src=|<link\b|@import", html)  # nothing to fetch
@@ -220,6 +227,7 @@ def test_the_export_is_self_contained_and_deterministic(runs, scene):
     assert static_html(again) == html  # uuids derive from scene paths
 
 
+@pytest.mark.slow
 def test_default_labels_come_from_the_scenarios_and_are_unique(runs):
     assert viz.default_labels(runs) == ["pinv, identity W", "qp, energy W"]
     assert viz.default_labels([runs[0], runs[0]]) == [
@@ -247,6 +255,7 @@ def test_strobe_ticks_take_the_first_tick_that_reaches_each_target():
         strobe_targets([np.array([0.0, 1.0]), np.array([2.0, 3.0])], 3)
 
 
+@pytest.mark.slow
 def test_a_huge_run_is_decimated_not_refused(runs):
     base = runs[0]
     K = 500_000
@@ -273,6 +282,7 @@ def test_a_huge_run_is_decimated_not_refused(runs):
     assert len(html) < 10e6 and elapsed < 10.0
 
 
+@pytest.mark.slow
 def test_non_finite_ticks_are_left_out(runs, caplog):
     base = runs[0]
     arrays = {key: np.array(base[key]) for key in base.arrays}
@@ -308,6 +318,7 @@ def test_bad_options_are_refused_with_the_accepted_range(change, message):
         SceneOptions(**change)
 
 
+@pytest.mark.slow
 def test_no_run_or_too_many_runs_are_refused(runs):
     with pytest.raises(ParameterError, match=r"no Run to draw; give at least one"):
         build_scene([])
@@ -315,6 +326,7 @@ def test_no_run_or_too_many_runs_are_refused(runs):
         build_scene([*runs, runs[0]], SceneOptions(colors=("#000000", "#ffffff")))
 
 
+@pytest.mark.slow
 def test_a_run_that_does_not_fit_its_robot_is_refused(runs):
     base = runs[0]
     arrays = dict(base.arrays, q=np.asarray(base["q"])[:, :5])
@@ -396,6 +408,7 @@ def listening(pid):
     ]
 
 
+@pytest.mark.slow
 def test_the_live_viewer_listens_on_loopback_only(runs):
     scene = build_scene([runs[0]], SceneOptions(strobe=2))
     port = free_port()
@@ -411,6 +424,7 @@ def test_the_live_viewer_listens_on_loopback_only(runs):
     assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
 
 
+@pytest.mark.slow
 def test_the_live_viewer_reports_a_port_in_use(runs):
     scene = build_scene([runs[0]], SceneOptions(strobe=0))
     with socket.socket() as taken:
@@ -425,6 +439,7 @@ def test_the_live_viewer_reports_a_port_in_use(runs):
         viz.LiveViewer(scene, port=0)
 
 
+@pytest.mark.slow
 def test_cli_view_serves_until_interrupted(saved):
     port = free_port()
     cmd = [sys.executable, "-m", "mmqp.cli", "view", str(saved[1]), "--strobe", "2",
