@@ -433,7 +433,7 @@ def _check_keys(
     for key in table:
         if key not in accepted:
             raise ActuatorError(
-                f"{where} has unknown key {key!r}; accepted keys: {', '.join(accepted)}"
+                f"{where}: key {key!r} is not accepted; accepted: {', '.join(accepted)}"
             )
     required = [key for key in accepted if key not in optional]
     for key in required:

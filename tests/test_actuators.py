@@ -394,11 +394,11 @@ BAD_TABLES = {
     ),
     "unknown key": (
         lambda t: _add(t, "actuators.joint3", "kt = 5.8"),
-        ["[actuators.joint3]", "unknown key 'kt'", "accepted keys: model, joint"],
+        ["[actuators.joint3]", "key 'kt' is not accepted", "accepted: model, joint"],
     ),
     "unknown top-level key": (
         lambda t: "voltage = 29.0\n" + t,
-        ["unknown key 'voltage'", "accepted keys: actuators, bus_voltage, drive, platform"],
+        ["key 'voltage' is not accepted", "accepted: actuators, bus_voltage, drive, platform"],
     ),
     "missing table": (
         lambda t: _drop_section(t, "drive"),

@@ -134,7 +134,7 @@ def test_random_samples_are_seeded_and_crossed_with_the_grid(tmp_path):
 
 def test_spec_errors_name_the_key_and_what_is_accepted(tmp_path):
     cases = [
-        ("[grid]\nkk = [1.0]\n", "[grid] unknown scenario key 'kk'; accepted keys: robot, path"),
+        ("[grid]\nkk = [1.0]\n", "[grid] scenario key 'kk' is not accepted; accepted: robot, path"),
         (
             "[grid]\nk = 1.0\n",
             "[grid] k = 1.0 is not accepted; accepted: a non-empty list of values of k",
@@ -166,7 +166,7 @@ def test_spec_errors_name_the_key_and_what_is_accepted(tmp_path):
             "[base] v_max = -1 is not accepted; accepted: a number > 0 [m/s]",
         ),
         ('[base]\nplant = "kinematic"\n', "the spec varies nothing"),
-        ("[sweeep]\n", "unknown table or key 'sweeep'"),
+        ("[sweeep]\n", "table or key 'sweeep' is not accepted"),
     ]
     for n, (text, expected) in enumerate(cases):
         path = spec_file(tmp_path, text, f"bad{n}.toml")

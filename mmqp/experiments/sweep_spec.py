@@ -259,7 +259,7 @@ def _check_tables(data: Mapping[str, Any], origin: str) -> None:
     for table in data:
         if table not in SPEC_TABLES:
             raise ConfigError(
-                f"{origin}: unknown table or key {table!r}; accepted tables: "
+                f"{origin}: table or key {table!r} is not accepted; accepted: the tables "
                 f"{', '.join(f'[{t}]' for t in SPEC_TABLES)}"
             )
         if not isinstance(data[table], dict):
@@ -275,7 +275,9 @@ def _sweep_table(
     where = f"{origin}: [sweep] "
     for key in head:
         if key not in SWEEP_KEYS:
-            raise ConfigError(f"{where}unknown key {key!r}; accepted keys: {', '.join(SWEEP_KEYS)}")
+            raise ConfigError(
+                f"{where}key {key!r} is not accepted; accepted: {', '.join(SWEEP_KEYS)}"
+            )
     name = head.get("name", FilePath(os.fspath(path)).stem)
     if not isinstance(name, str):
         raise reject("name", name, "a string", error=ConfigError, where=where)
@@ -315,7 +317,7 @@ def _random(
 def _check_sweep_key(key: str, where: str) -> None:
     if key not in SCENARIO_KEYS:
         raise ConfigError(
-            f"{where}unknown scenario key {key!r}; accepted keys: {', '.join(SCENARIO_KEYS)}"
+            f"{where}scenario key {key!r} is not accepted; accepted: {', '.join(SCENARIO_KEYS)}"
         )
 
 
