@@ -100,12 +100,17 @@ def camera_presets(
         presets.append(
             CameraPreset(
                 name,
-                tuple(float(x) for x in center),
-                tuple(float(x) for x in center + offset),
+                _xyz(center),
+                _xyz(center + offset),
                 commands,
             )
         )
     return center, tuple(presets)
+
+
+def _xyz(point: np.ndarray) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in point)
+    return x, y, z
 
 
 def camera_object(far: float) -> dict[str, Any]:

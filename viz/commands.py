@@ -8,13 +8,13 @@ helpers build what they carry. :mod:`viz.scene` orders them into a scene.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import meshcat.geometry as mg
 import numpy as np
 from meshcat.commands import SetObject, SetProperty, SetTransform
 from meshcat.path import Path as MeshcatPath
+from numpy.typing import ArrayLike
 
 from mmqp.checks import reject
 
@@ -71,7 +71,7 @@ def line_object(points: np.ndarray, color: str) -> mg.Line:
     return mg.Line(geometry, mg.LineBasicMaterial(color=color_int(hex_rgb(color))))
 
 
-def translation(p: Sequence[float]) -> np.ndarray:
+def translation(p: ArrayLike) -> np.ndarray:
     """Return the (4, 4) homogeneous translation by ``p`` (3,) [m]."""
     m = np.eye(4)
     m[:3, 3] = p

@@ -117,7 +117,7 @@ class LiveViewer:
         try:
             info = self._wait_ready(self._proc, ready, log)
             self.url, self.zmq_url, self.pid = info["web_url"], info["zmq_url"], info["pid"]
-            self._connect()
+            self._connect(info["zmq_url"])
             self.show(self.scene)
         except BaseException:
             self.close()
@@ -144,13 +144,13 @@ class LiveViewer:
             f"the live viewer's server did not start within {START_TIMEOUT:.0f} s; see {log}"
         )
 
-    def _connect(self) -> None:
+    def _connect(self, zmq_url: str) -> None:
         self._context = zmq.Context()
         self._socket = self._context.socket(zmq.REQ)
         self._socket.setsockopt(zmq.RCVTIMEO, int(COMMAND_TIMEOUT * 1000))
         self._socket.setsockopt(zmq.SNDTIMEO, int(COMMAND_TIMEOUT * 1000))
         self._socket.setsockopt(zmq.LINGER, 0)
-        self._socket.connect(self.zmq_url)
+        self._socket.connect(zmq_url)
 
     def send(self, command: dict[str, Any]) -> None:
         """Send one lowered meshcat command and wait for the server's acknowledgement.

@@ -26,10 +26,12 @@ import logging
 import re
 import uuid
 from dataclasses import dataclass
+from typing import Any, TypedDict
 
 import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from mmqp.errors import RobotModelError
 from mmqp.robot import Robot
@@ -69,7 +71,7 @@ _CYLINDER_TO_Z = np.array(
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
 
 
-def _frozen(array: np.ndarray) -> np.ndarray:
+def _frozen(array: ArrayLike) -> np.ndarray:
     array = np.array(array, copy=True)
     array.flags.writeable = False
     return array
@@ -135,7 +137,7 @@ def _homogeneous(placement: pin.SE3) -> np.ndarray:
     return np.array(placement.homogeneous, dtype=float)
 
 
-def _mesh_arrays(geometry: object) -> tuple[np.ndarray, np.ndarray] | None:
+def _mesh_arrays(geometry: Any) -> tuple[np.ndarray, np.ndarray] | None:
     """Return (vertices, faces) of a loaded BVH mesh, or None if it is not a mesh."""
     if not hasattr(geometry, "num_tris") or not hasattr(geometry, "tri_indices"):
         return None
@@ -150,7 +152,7 @@ def _mesh_arrays(geometry: object) -> tuple[np.ndarray, np.ndarray] | None:
     return vertices, faces
 
 
-def _aabb(geometry: object) -> tuple[np.ndarray, np.ndarray] | None:
+def _aabb(geometry: Any) -> tuple[np.ndarray, np.ndarray] | None:
     try:
         geometry.computeLocalAABB()
         low = np.asarray(geometry.aabb_local.min_, dtype=float)
@@ -162,12 +164,24 @@ def _aabb(geometry: object) -> tuple[np.ndarray, np.ndarray] | None:
     return (low + high) / 2.0, high - low
 
 
-def _visual(obj: pin.GeometryObject, color_default: tuple[float, ...]) -> Visual | None:
+_RGBA = tuple[float, float, float, float]
+
+
+class _Common(TypedDict):
+    """The fields of :class:`Visual` that every shape sets alike."""
+
+    name: str
+    joint: int
+    placement: np.ndarray
+    color: _RGBA
+
+
+def _visual(obj: pin.GeometryObject, color_default: _RGBA) -> Visual | None:
     geometry = obj.geometry
     kind = type(geometry).__name__
     rgba = tuple(float(c) for c in np.clip(np.asarray(obj.meshColor, dtype=float), 0.0, 1.0))
     color = rgba if len(rgba) == 4 else color_default
-    common = {
+    common: _Common = {
         "name": safe_name(obj.name),
         "joint": int(obj.parentJoint),
         "placement": _frozen(_homogeneous(obj.placement)),
