@@ -144,9 +144,10 @@ def check_integer(
     accepted = accepted_number(low, high, integer=True)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise reject(name, value, accepted, error=error, where=where)
-    if (low is not None and value < low) or (high is not None and value > high):
+    number = int(value)  # exact for an Integral; typeshed's Integral has no comparisons
+    if (low is not None and number < low) or (high is not None and number > high):
         raise reject(name, value, accepted, error=error, where=where)
-    return int(value)
+    return number
 
 
 def check_flag(

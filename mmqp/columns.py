@@ -91,7 +91,7 @@ def log_shapes(
     """
     sizes = {"nq": nq, "n": n, "actuators": actuators}
     return {
-        c.name: (tuple(sizes.get(d, d) for d in c.shape), c.dtype)  # type: ignore[misc]
+        c.name: (tuple(d if isinstance(d, int) else sizes[d] for d in c.shape), c.dtype)
         for c in COLUMNS
         if metered or not c.metered
     }

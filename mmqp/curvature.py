@@ -34,7 +34,7 @@ docs/model.md, "Where mmqp departs from the paper"):
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -110,7 +110,8 @@ def fd_weights(offsets: NDArray[np.float64], order: int) -> NDArray[np.float64]:
     vandermonde = offsets[np.newaxis, :] ** powers[:, np.newaxis]
     rhs = np.zeros(m)
     rhs[order] = math.factorial(order)
-    return np.linalg.solve(vandermonde, rhs)
+    # float64 by construction; numpy's stubs widen a power with an int exponent array
+    return cast(NDArray[np.float64], np.linalg.solve(vandermonde, rhs))
 
 
 def arc_derivatives(

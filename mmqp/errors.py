@@ -6,6 +6,11 @@ Each message names the bad value and what is accepted.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .run import Run
+
 __all__ = [
     "ActuatorError",
     "ConfigError",
@@ -68,6 +73,6 @@ class SimulationError(MmqpError):
         run: What was computed up to the failing tick (a ``mmqp.run.Run``), or None.
     """
 
-    def __init__(self, message: str, run: object | None = None) -> None:
+    def __init__(self, message: str, run: Run | None = None) -> None:
         super().__init__(message)
         self.run = run

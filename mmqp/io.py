@@ -64,9 +64,8 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[A
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         os.chmod(tmp, path.stat().st_mode & 0o777 if path.exists() else NEW_FILE_MODE)
-        with os.fdopen(
-            fd, mode, **({} if "b" in mode else {"encoding": "utf-8", "newline": ""})
-        ) as f:
+        text: dict[str, Any] = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
+        with os.fdopen(fd, mode, **text) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
@@ -103,7 +102,9 @@ def save_run(run: Run, folder: str | os.PathLike[str]) -> FilePath:
     folder = FilePath(folder)
     header = _header(run)
     buffer = io.BytesIO()
-    np.savez_compressed(buffer, __meta__=np.array(json.dumps(header)), **run.arrays)
+    # Any: numpy's stubs would match a **dict of arrays against allow_pickle: bool too.
+    arrays: dict[str, Any] = run.arrays
+    np.savez_compressed(buffer, __meta__=np.array(json.dumps(header)), **arrays)
     with atomic_write(folder / "run.npz", "wb") as f:
         f.write(buffer.getvalue())
     write_json(folder / "summary.json", header)

@@ -225,7 +225,8 @@ class Limits:
                 )
             a.flags.writeable = False
             object.__setattr__(self, "accel_limit", a)
-            object.__setattr__(self, "_accel", tuple(a.tolist()))  # for the per-tick loop
+            self._accel: tuple[float, ...]  # frozen: set below, for the per-tick loop
+            object.__setattr__(self, "_accel", tuple(a.tolist()))
         elif self.acceleration:
             raise ParameterError(
                 "acceleration = True needs accel_limit (a (n,) array of numbers > 0); "

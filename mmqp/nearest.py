@@ -16,7 +16,7 @@ indices and keeps the result monotone.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -115,13 +115,14 @@ def nearest_in_window(
     Raises:
         ParameterError: ``h`` is not finite.
     """
+    shift: float | NDArray[np.floating[Any]] = offset
     if last < windows.length.shape[0]:
         window: slice | NDArray[np.int64] = slice(first, last + 1)  # usual: views, no copies
     else:  # window longer than a lap: index round the loop
         g = np.arange(first, last + 1)
         window = g % windows.per_lap
-        offset = offset + (g // windows.per_lap) * windows.lap_length  # start[j] = knots[j]
-    start = windows.start[window] + offset
+        shift = offset + (g // windows.per_lap) * windows.lap_length  # start[j] = knots[j]
+    start = windows.start[window] + shift
     seg = windows.length[window]
     d = windows.d[window]
     rel = h - windows.a[window]

@@ -18,7 +18,7 @@ import importlib
 import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from .checks import accepted_number, check_number, one_of, reject
 from .errors import ConfigError
@@ -87,7 +87,7 @@ class Option:
 
     def names(self) -> tuple[str, ...]:
         """Return the accepted names of a ``choice`` or ``families`` option."""
-        source = self.choices
+        source: Any = self.choices
         if isinstance(source, str):
             module, _, attribute = source.partition(":")
             source = getattr(importlib.import_module(module), attribute)
@@ -142,7 +142,8 @@ def convert(option: Option, name: str, value: Any, where: str = "") -> Any:
 
 
 def _fail(option: Option, name: str, value: Any, where: str) -> ConfigError:
-    return reject(name, value, option.describe(), error=ConfigError, where=where)
+    # reject builds an instance of the class it is given.
+    return cast(ConfigError, reject(name, value, option.describe(), error=ConfigError, where=where))
 
 
 def _string(option: Option, name: str, value: Any, where: str) -> str:
@@ -166,11 +167,12 @@ def _flag(option: Option, name: str, value: Any, where: str) -> bool:
 def _integer(option: Option, name: str, value: Any, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise _fail(option, name, value, where)
-    if (option.low is not None and value < option.low) or (
-        option.high is not None and value > option.high
+    number = int(value)  # exact for an Integral; typeshed's Integral has no comparisons
+    if (option.low is not None and number < option.low) or (
+        option.high is not None and number > option.high
     ):
         raise _fail(option, name, value, where)
-    return int(value)
+    return number
 
 
 def _number(option: Option, name: str, value: Any, where: str) -> float:

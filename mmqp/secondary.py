@@ -162,6 +162,7 @@ class PaperSecondary(Secondary):
             "arm_l": np.full(n_arm, 1.0),
         }
         object.__setattr__(self, "q_dm", q_dm)
+        arrays: dict[str, np.ndarray] = {}
         for key, default in defaults.items():
             value = getattr(self, key)
             array = default if value is None else np.asarray(value, dtype=float)
@@ -172,12 +173,14 @@ class PaperSecondary(Secondary):
                     f"{n_arm} finite numbers (one per arm joint)",
                 )
             object.__setattr__(self, key, array)
-        if np.any(self.arm_gain < 0):
-            raise reject("arm_gain", self.arm_gain.tolist(), f"{n_arm} numbers >= 0 [1/s]")
+            arrays[key] = array
+        if np.any(arrays["arm_gain"] < 0):
+            raise reject("arm_gain", arrays["arm_gain"].tolist(), f"{n_arm} numbers >= 0 [1/s]")
         for key in ("u_max", "k_u", "l_u", "k_w", "l_w"):
             _check_open_unit(key, getattr(self, key))
         # per joint (K_i, k_i, l_i, q_dm,i) as floats: one scalar pass per tick in __call__
-        columns = (self.arm_gain, self.arm_k, self.arm_l, q_dm)
+        columns = (arrays["arm_gain"], arrays["arm_k"], arrays["arm_l"], q_dm)
+        self._rows: tuple[tuple[float, float, float, float], ...]  # frozen: set below
         object.__setattr__(self, "_rows", tuple(zip(*(c.tolist() for c in columns), strict=True)))
 
     def start_posture(self) -> np.ndarray:
@@ -192,11 +195,12 @@ class PaperSecondary(Secondary):
         sign, so the arm yaws out of the curve and the platform takes the inner,
         shorter line (for the paper's energy criterion ii).
         """
-        shift = np.tanh(self.arm_l * sample.curvature)
-        shift *= sample.direction * self.arm_k
-        shift[0] = (
-            -sample.direction_xy * self.arm_k[0] * math.tanh(self.arm_l[0] * sample.curvature_xy)
-        )
+        arm_k, arm_l = self.arm_k, self.arm_l
+        if arm_k is None or arm_l is None:  # cannot happen: __post_init__ sets both arrays
+            raise TypeError("PaperSecondary.arm_k and arm_l are set by __post_init__")
+        shift = np.tanh(arm_l * sample.curvature)
+        shift *= sample.direction * arm_k
+        shift[0] = -sample.direction_xy * arm_k[0] * math.tanh(arm_l[0] * sample.curvature_xy)
         shift += self.q_dm
         return shift
 

@@ -55,7 +55,9 @@ class _Log:
     """Preallocated per-tick buffers that grow by doubling."""
 
     def __init__(self, shapes: dict[str, tuple[tuple[int, ...], type]], capacity: int) -> None:
-        self._data = {k: np.zeros((capacity, *s), dtype=d) for k, (s, d) in shapes.items()}
+        self._data: dict[str, np.ndarray] = {
+            k: np.zeros((capacity, *s), dtype=d) for k, (s, d) in shapes.items()
+        }
         self.size = 0
 
     def append(self, **row: object) -> None:

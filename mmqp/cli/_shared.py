@@ -155,7 +155,7 @@ def add_option(parser: Any, name: str, *, help: str | None = None) -> argparse.A
         registry = hasattr(option.choices, "entries")
         kwargs["metavar"] = "NAME" if registry else "{" + ",".join(option.names()) + "}"
     action = parser.add_argument(*flags, **kwargs)
-    action.shown_default = getattr(DEFAULTS, name)  # type: ignore[attr-defined]
+    action.shown_default = getattr(DEFAULTS, name)
     return action
 
 

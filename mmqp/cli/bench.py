@@ -7,6 +7,7 @@ import dataclasses
 import sys
 import time
 from pathlib import Path as FilePath
+from typing import TYPE_CHECKING
 
 from ._shared import (
     EXIT_FAILED,
@@ -17,6 +18,9 @@ from ._shared import (
     _positive_float,
     _positive_int,
 )
+
+if TYPE_CHECKING:
+    from ..benchmarks.suite import BenchSettings
 
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
@@ -94,7 +98,7 @@ def _add_bench_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_bench)
 
 
-def _settings(args: argparse.Namespace):
+def _settings(args: argparse.Namespace) -> BenchSettings:
     from ..benchmarks.suite import QUICK, BenchSettings
 
     base = QUICK if args.quick else BenchSettings()
@@ -153,7 +157,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     steps = len(settings.robots) * (n_robot + 1 if n_robot else 0)
     steps += sum(s in settings.sections for s in ("throughput", "compare"))
     bar = tqdm(total=steps, unit="step", disable=not args.progress, file=sys.stderr)
-    seen = []
+    seen: list[str] = []
 
     def progress(step: str) -> None:
         if seen:

@@ -157,11 +157,14 @@ def plot_breakdown(result: CompareResult, by: str) -> bytes:
     """Stacked bars of each cell's energy [J] by actuator (``by="actuator"``) or by term; PNG."""
     check_choice("by", by, BREAKDOWNS, error=ConfigError)
     plt = pyplot()
-    rows = [r for r in result.rows if r.summary and r.summary.get("energy")]
+    metered = [
+        (r, r.summary["energy"]) for r in result.rows if r.summary and r.summary.get("energy")
+    ]
+    rows = [r for r, _ in metered]
     key = "by_actuator" if by == "actuator" else "by_term"
     parts: list[str] = []
-    for row in rows:
-        for name in row.summary["energy"][key]:
+    for _, energy in metered:
+        for name in energy[key]:
             if name not in parts:
                 parts.append(name)
     if by == "actuator":
@@ -172,15 +175,14 @@ def plot_breakdown(result: CompareResult, by: str) -> bytes:
     cmap = plt.get_cmap("tab20")
     for k, part in enumerate(parts):
         values = []
-        for row in rows:
-            energy = row.summary["energy"]
+        for _, energy in metered:
             if by == "actuator" and part == "electronics":
                 values.append(energy["by_term"].get("electronics") or 0.0)
             else:
                 values.append(energy[key].get(part) or 0.0)
-        values = np.asarray(values, dtype=float)
-        ax.barh(y, values, left=left, label=part, color=cmap(k % 20))
-        left += np.where(values > 0, values, 0.0)
+        widths = np.asarray(values, dtype=float)
+        ax.barh(y, widths, left=left, label=part, color=cmap(k % 20))
+        left += np.where(widths > 0, widths, 0.0)
     ax.set_yticks(y, [r.cell.id for r in rows], fontsize=7)
     ax.invert_yaxis()
     ax.set_xlabel("energy [J]")

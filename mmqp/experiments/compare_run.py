@@ -109,8 +109,8 @@ def _savings(rows: Sequence[CompareRow]) -> list[CompareRow]:
 def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
     notes = []
     by_cell = {(r.cell.path, r.cell.speed_law, r.cell.variant): r for r in rows}
-    diffs = []
-    bounded = []
+    diffs: list[tuple[str, float, int]] = []
+    bounded: list[tuple[str, float, int]] = []
     for (path, law, variant), row in by_cell.items():
         if variant != "qp":
             continue

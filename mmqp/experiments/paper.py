@@ -324,7 +324,8 @@ def _run_all(
             progress(event(index, 0.0))
 
     def on_distance(index: int, distance: float) -> None:
-        progress(event(index, distance))
+        if progress is not None:  # always: on_distance is given only with a progress
+            progress(event(index, distance))
 
     runs: dict[str, Run] = {}
     for outcome in run_cells(
@@ -338,6 +339,8 @@ def _run_all(
         if outcome.error is not None:
             raise outcome.error
         run = outcome.run
+        if run is None:  # cannot happen: with keep_runs, a cell without an error has its Run
+            raise RuntimeError(f"{item.run_id}: the run came back without its Run")
         if run.summary.status != "completed":
             logger.warning("%s ended with status %s", item.run_id, run.summary.status)
         runs[item.run_id] = run
@@ -347,6 +350,8 @@ def _run_all(
 def _result(number: int, runs: Mapping[str, Run]) -> ExperimentResult:
     name = EXPERIMENT_NAMES[number]
     mine = {rid.split("/", 1)[1]: run for rid, run in runs.items() if rid.startswith(f"{name}/")}
+    rows: tuple[dict[str, Any], ...]
+    paper: tuple[Mapping[str, Any], ...]
     if number == 1:
         rows = table1_rows(mine["without_roc"], mine["with_roc"])
         notes = table1_notes(rows)

@@ -17,6 +17,7 @@ from typing import Any
 from ..energy import ENERGY_TERMS
 from ..run import Run
 from .paper import TIME_TERMS, ExperimentResult, PaperResults, term_differences
+from .paper_rows import metered_energy
 from .tabular import markdown_table
 
 __all__ = [
@@ -81,10 +82,10 @@ def _terms_table(result: ExperimentResult) -> str:
     for term in (*ENERGY_TERMS, "total"):
         cells = [term]
         for run in runs:
-            e = run.summary.energy
+            e = metered_energy(run)
             cells.append(f"{e['energy'] if term == 'total' else e['by_term'][term]:.0f}")
         for a, b in pairs:
-            ea, eb = _run(result, a).summary.energy, _run(result, b).summary.energy
+            ea, eb = metered_energy(_run(result, a)), metered_energy(_run(result, b))
             if term == "total":
                 d = ea["energy"] - eb["energy"]
             else:
@@ -102,7 +103,7 @@ def _actuators_table(result: ExperimentResult) -> str:
     platform = [n for n in names if n not in arm]
     head = ["actuator [J]", *[_row(result, k)["configuration"] for k in keys]]
     body = [
-        [name, *[f"{r.summary.energy['by_actuator'][name]:.0f}" for r in runs]] for name in names
+        [name, *[f"{metered_energy(r)['by_actuator'][name]:.0f}" for r in runs]] for name in names
     ]
     groups = (
         (f"platform ({' + '.join(platform)})", platform),
@@ -111,18 +112,18 @@ def _actuators_table(result: ExperimentResult) -> str:
     for label, members in groups:
         cells = [f"**{label}**"]
         for r in runs:
-            part = sum(r.summary.energy["by_actuator"][n] for n in members)
-            cells.append(f"{part:.0f} ({100 * part / r.summary.energy['energy']:.0f} %)")
+            part = sum(metered_energy(r)["by_actuator"][n] for n in members)
+            cells.append(f"{part:.0f} ({100 * part / metered_energy(r)['energy']:.0f} %)")
         body.append(cells)
     body.append(
-        ["electronics", *(f"{r.summary.energy['by_term']['electronics']:.0f}" for r in runs)]
+        ["electronics", *(f"{metered_energy(r)['by_term']['electronics']:.0f}" for r in runs)]
     )
     return markdown_table(head, body)
 
 
 def _pair_sentence(result: ExperimentResult, a: str, b: str) -> str:
     ra, rb = _run(result, a), _run(result, b)
-    ea, eb = ra.summary.energy, rb.summary.energy
+    ea, eb = metered_energy(ra), metered_energy(rb)
     la, lb = _row(result, a)["configuration"], _row(result, b)["configuration"]
     diff = term_differences(ra, rb)
     d_total = ea["energy"] - eb["energy"]
@@ -295,7 +296,7 @@ def currents_note(results: PaperResults) -> str:
     """Say how far the current figures' 'total' (servos only) sits below the tables' current."""
     for result in results.experiments:
         for run in result.runs.values():
-            e = run.summary.energy
+            e = metered_energy(run)
             amps = e["by_term"]["electronics"] / e["duration"] / e["bus_voltage"]
             return (
                 " The current figures plot each servo's bus current and their sum, without "
@@ -308,6 +309,6 @@ def standby_power(results: PaperResults) -> float | None:
     """Mean standby power of the servos in the first run [W], or None without runs."""
     for result in results.experiments:
         for run in result.runs.values():
-            e = run.summary.energy
+            e = metered_energy(run)
             return e["by_term"]["standby"] / e["duration"]
     return None

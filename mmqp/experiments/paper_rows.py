@@ -35,6 +35,7 @@ from .paper_data import (
 __all__ = [
     "experiment2_notes",
     "experiment2_rows",
+    "metered_energy",
     "saving",
     "table1_notes",
     "table1_rows",
@@ -78,7 +79,12 @@ def table2_saving(e_ref: float, e_i: float) -> float:
     return 100.0 * (e_ref - e_i) / e_i
 
 
-def _energy(run: Run) -> dict[str, Any]:
+def metered_energy(run: Run) -> dict[str, Any]:
+    """Return the run's energy summary (``RunSummary.energy``).
+
+    Raises:
+        ConfigError: The run was not metered (its plant is not ``dynamic``).
+    """
     if run.summary.energy is None:
         raise ConfigError(
             f"run on {run.scenario.get('path')!r} was not metered (plant "
@@ -89,16 +95,16 @@ def _energy(run: Run) -> dict[str, Any]:
 
 def _bus_current(run: Run) -> np.ndarray:
     """(K,) total current drawn from the bus per tick [A]: P / V_bus (servos + electronics)."""
-    return np.asarray(run["bus_power"]) / _energy(run)["bus_voltage"]
+    return np.asarray(run["bus_power"]) / metered_energy(run)["bus_voltage"]
 
 
 def _servo_energy(run: Run) -> float:
-    e = _energy(run)
+    e = metered_energy(run)
     return float(e["energy"] - e["by_term"]["electronics"])
 
 
 def _common(run: Run, key: str, label: str, table: str) -> dict[str, Any]:
-    e = _energy(run)
+    e = metered_energy(run)
     s = run.summary
     return {
         "key": key,
@@ -201,7 +207,7 @@ def table2_rows(runs: Mapping[str, Run]) -> tuple[dict[str, Any], ...]:
             "Table 2 needs the runs of configurations "
             f"{', '.join(k for k, *_ in TABLE2_CONFIGS)}; missing: {', '.join(missing)}"
         )
-    e_ref = _energy(runs[TABLE2_REFERENCE])["energy"]
+    e_ref = metered_energy(runs[TABLE2_REFERENCE])["energy"]
     rows = []
     for key, label, _, _ in TABLE2_CONFIGS:
         run = runs[key]
@@ -226,7 +232,7 @@ def term_differences(run: Run, reference: Run) -> dict[str, dict[str, float]]:
     Returns:
         Term name (``mmqp.energy.ENERGY_TERMS``) → {"run", "reference", "difference"} [J].
     """
-    a, b = _energy(run)["by_term"], _energy(reference)["by_term"]
+    a, b = metered_energy(run)["by_term"], metered_energy(reference)["by_term"]
     return {
         term: {"run": a[term], "reference": b[term], "difference": a[term] - b[term]} for term in a
     }
@@ -237,7 +243,7 @@ def term_differences(run: Run, reference: Run) -> dict[str, dict[str, float]]:
 
 def _time_power(run: Run) -> float:
     """Mean power of the time-proportional terms (standby + electronics) [W]."""
-    e = _energy(run)
+    e = metered_energy(run)
     return sum(e["by_term"][t] for t in TIME_TERMS) / e["duration"]
 
 

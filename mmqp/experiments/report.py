@@ -34,6 +34,7 @@ from typing import Any
 from ..io import atomic_write, save_run, write_json
 from .paper import QUICK_SCALE, ExperimentResult, PaperResults
 from .paper_explain import PHYSICS, currents_note, explain, standby_power, verdicts
+from .paper_rows import metered_energy
 from .tabular import ALIGN_CENTRE, ALIGN_LEFT, format_row, markdown_table, write_csv
 
 __all__ = [
@@ -238,9 +239,9 @@ def _json_document(result: ExperimentResult, results: PaperResults) -> dict[str,
         "paper": [dict(row) for row in result.paper],
         "paper_derived": list(result.derived),
         "notes": list(result.notes),
-        "energy_by_term": {rid: run.summary.energy["by_term"] for rid, run in result.runs.items()},
+        "energy_by_term": {rid: metered_energy(run)["by_term"] for rid, run in result.runs.items()},
         "energy_by_actuator": {
-            rid: run.summary.energy["by_actuator"] for rid, run in result.runs.items()
+            rid: metered_energy(run)["by_actuator"] for rid, run in result.runs.items()
         },
         "versions": dict(results.versions),
     }

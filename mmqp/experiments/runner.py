@@ -120,7 +120,8 @@ class CellOutcome(NamedTuple):
             (else None; the row's ``error`` holds its message either way).
     """
 
-    index: int
+    # The field shadows tuple.index, which mypy reports; the name is public API.
+    index: int  # type: ignore[assignment]
     row: dict[str, Any]
     run: Run | None = None
     error: MmqpError | None = None
@@ -277,17 +278,17 @@ def run_cells(
         SweepError: The scheduler cannot be reached or a worker was lost.
         KeyboardInterrupt: Ctrl-C; pending cells are cancelled.
     """
-    tasks = [Task(*task) for task in tasks]
-    if not tasks:
+    cells = [Task(*task) for task in tasks]
+    if not cells:
         return
     if scheduler is not None:
-        yield from _run_dask(tasks, scheduler, keep_runs)
+        yield from _run_dask(cells, scheduler, keep_runs)
         return
-    count = local_workers(workers, len(tasks))
+    count = local_workers(workers, len(cells))
     if count == 1:
-        yield from _run_here(tasks, keep_runs, on_start, on_distance)
+        yield from _run_here(cells, keep_runs, on_start, on_distance)
         return
-    yield from _run_pool(tasks, count, keep_runs)
+    yield from _run_pool(cells, count, keep_runs)
 
 
 def execute(

@@ -178,7 +178,7 @@ class SweepSpec:
             draws = [
                 tuple((k, dist.sample(rng)) for k, dist in self.random) for _ in range(self.samples)
             ]
-        cells = []
+        cells: list[Cell] = []
         seen: dict[str, int] = {}
         for drawn in draws:
             for point in points:
