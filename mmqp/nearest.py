@@ -49,7 +49,7 @@ class SegmentWindows(NamedTuple):
     lap_length: float
 
 
-def _readonly(array: NDArray) -> NDArray:
+def _readonly(array: NDArray[Any]) -> NDArray[Any]:
     array.flags.writeable = False
     return array
 

@@ -23,6 +23,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path as FilePath
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -95,7 +96,7 @@ class PathSample:
     lap: int
 
 
-def _readonly(array: NDArray) -> NDArray:
+def _readonly(array: NDArray[Any]) -> NDArray[Any]:
     """Return ``array`` after marking it read-only."""
     array.flags.writeable = False
     return array
@@ -536,7 +537,9 @@ class Path:
             return float(s) / self._length
         return min(max(float(s), 0.0), self._length) / self._length
 
-    def resampled(self, n: int, *, warp: Callable[[NDArray], NDArray] | None = None) -> Path:
+    def resampled(
+        self, n: int, *, warp: Callable[[NDArray[Any]], NDArray[Any]] | None = None
+    ) -> Path:
         """A new path with ``n`` points along this polyline.
 
         The points are placed at arc lengths ``length·warp(u)`` for ``u``

@@ -20,7 +20,7 @@ import importlib
 import importlib.metadata
 import logging
 from collections.abc import Callable, Iterator
-from typing import Any, Generic, NamedTuple, TypeVar
+from typing import Any, Generic, NamedTuple, TypeVar, overload
 
 from .checks import one_of
 from .errors import ConfigError, MmqpError
@@ -30,6 +30,9 @@ __all__ = ["Entry", "Registry", "RegistryError"]
 logger = logging.getLogger(__name__)
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+#: A function decorated by :meth:`Registry.register` (it is returned unchanged).
+G = TypeVar("G", bound=Callable[..., Any])
 
 
 class RegistryError(MmqpError):
@@ -69,8 +72,24 @@ class Registry(Generic[F]):
         self._loaded: dict[str, Callable[..., Any]] = {}
         self._plugins_read = False
 
+    @overload
     def register(
-        self, name: str, target: F | str | None = None, *, doc: str = "", origin: str = "mmqp"
+        self, name: str, target: None = None, *, doc: str = "", origin: str = "mmqp"
+    ) -> Callable[[G], G]: ...
+
+    @overload
+    def register(self, name: str, target: F, *, doc: str = "", origin: str = "mmqp") -> F: ...
+
+    @overload
+    def register(self, name: str, target: str, *, doc: str = "", origin: str = "mmqp") -> str: ...
+
+    def register(
+        self,
+        name: str,
+        target: Callable[..., Any] | str | None = None,
+        *,
+        doc: str = "",
+        origin: str = "mmqp",
     ) -> Any:
         """Register ``target`` under ``name``; without a target, return a decorator.
 
@@ -87,11 +106,15 @@ class Registry(Generic[F]):
         """
         if target is None:
 
-            def decorate(function: F) -> F:
-                self.register(name, function, doc=doc, origin=origin)
+            def decorate(function: G) -> G:
+                self._add(name, function, doc, origin)
                 return function
 
             return decorate
+        self._add(name, target, doc, origin)
+        return target
+
+    def _add(self, name: str, target: Callable[..., Any] | str, doc: str, origin: str) -> None:
         if not isinstance(name, str) or not name or any(c.isspace() or c == "," for c in name):
             raise RegistryError(
                 f"{self.kind} name {name!r} is not accepted; accepted: a non-empty name "
@@ -105,7 +128,6 @@ class Registry(Generic[F]):
         if not doc and callable(target):
             doc = (target.__doc__ or "").strip().splitlines()[0] if target.__doc__ else ""
         self._entries[name] = Entry(name, target, doc, origin)
-        return target
 
     def _read_plugins(self) -> None:
         if self._plugins_read:

@@ -36,6 +36,7 @@ from __future__ import annotations
 import logging
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -67,7 +68,9 @@ logger = logging.getLogger(__name__)
 SECONDARY_NAMES = ("paper", "gradient", "none")
 
 #: Secondary objectives by name: factory(scenario, robot, path) -> Secondary.
-SECONDARIES: Registry = Registry("secondary objective", "mmqp.secondaries")
+SECONDARIES: Registry[Callable[[Scenario, Robot, Path], Secondary]] = Registry(
+    "secondary objective", "mmqp.secondaries"
+)
 
 #: Finite-difference step of the manipulability gradient [rad or m].
 GRADIENT_STEP = 1e-6

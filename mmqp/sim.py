@@ -255,7 +255,7 @@ def _record(
 
 
 def _make_run(
-    sim: Simulation, arrays: dict[str, np.ndarray], status: str, energy: dict | None
+    sim: Simulation, arrays: dict[str, np.ndarray], status: str, energy: dict[str, Any] | None
 ) -> Run:
     robot, path = sim.robot, sim.path
     summary = summarize(

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -40,7 +41,7 @@ __all__ = [
 SPEED_LAW_NAMES = ("constant", "roc")
 
 #: Speed laws by name: factory(scenario) -> SpeedLaw.
-SPEED_LAWS: Registry = Registry("speed law", "mmqp.speed_laws")
+SPEED_LAWS: Registry[Callable[[Scenario], SpeedLaw]] = Registry("speed law", "mmqp.speed_laws")
 
 
 class SpeedLaw(ABC):

@@ -17,7 +17,8 @@ classes (``kind``, ``metered``, ``reset``, ``advance``, ``energy_summary``).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -34,7 +35,7 @@ if TYPE_CHECKING:
 __all__ = ["PLANTS", "Advance", "DynamicTracking", "PerfectTracking"]
 
 #: How the robot follows v_c, by name: factory(scenario, robot) -> tracking.
-PLANTS: Registry = Registry("plant", "mmqp.plants")
+PLANTS: Registry[Callable[[Scenario, Robot], Any]] = Registry("plant", "mmqp.plants")
 
 
 class Advance(NamedTuple):

@@ -307,7 +307,7 @@ class _PlacedObject(mg.Mesh):
         super().__init__(geometry, material)
         self.matrix = np.asarray(matrix, dtype=float)
 
-    def lower(self) -> dict:
+    def lower(self) -> dict[str, Any]:
         data = super().lower()
         data["object"]["matrix"] = [float(x) for x in self.matrix.T.flatten()]
         return data

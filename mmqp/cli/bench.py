@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 __all__: list[str] = []
 
 
-def _add_bench_parser(sub: argparse._SubParsersAction) -> None:
+def _add_bench_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..benchmarks.suite import QUICK, ROBOTS, SECTIONS, BenchSettings
 
     full = BenchSettings()

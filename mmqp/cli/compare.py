@@ -24,7 +24,7 @@ from ._shared import (
 __all__: list[str] = []
 
 
-def _add_compare_parser(sub: argparse._SubParsersAction) -> None:
+def _add_compare_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..experiments.compare import (
         DEFAULT_DISTANCE,
         PATHS,
@@ -83,7 +83,7 @@ def _add_compare_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_compare)
 
 
-def _add_sweep_parser(sub: argparse._SubParsersAction) -> None:
+def _add_sweep_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "sweep",
         help="run a grid or random sweep over scenario keys, in parallel and resumable",

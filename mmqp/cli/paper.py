@@ -33,7 +33,7 @@ def _experiment_list(text: str) -> tuple[int, ...]:
     return tuple(sorted(set(chosen)))
 
 
-def _add_paper_parser(sub: argparse._SubParsersAction) -> None:
+def _add_paper_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "paper",
         help="reproduce the paper's experiments of section 5.2 (Tables 1, 2)",

@@ -6,6 +6,7 @@ import argparse
 import sys
 import time
 from pathlib import Path as FilePath
+from typing import Any
 
 from ..errors import SimulationError
 from ._shared import (
@@ -28,7 +29,7 @@ RUN_DESCRIPTION = (
 )
 
 
-def _add_run_parser(sub: argparse._SubParsersAction) -> None:
+def _add_run_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "run",
         help="simulate one scenario and save its Run",
@@ -63,7 +64,7 @@ def _add_run_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_run)
 
 
-def format_summary(summary: dict, title: str) -> str:
+def format_summary(summary: dict[str, Any], title: str) -> str:
     """Return a Run summary as an aligned two-column table."""
     rows = [
         ("status", summary["status"], ""),

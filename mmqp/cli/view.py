@@ -13,7 +13,7 @@ from ._shared import EXIT_OK, _DefaultsFormatter
 __all__: list[str] = []
 
 
-def _add_view_parser(sub: argparse._SubParsersAction) -> None:
+def _add_view_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "view",
         help="show one or two Runs in the browser (meshcat): ghosts, traces, playback",

@@ -14,10 +14,15 @@ The resolver classes are imported on first use, so that listing the names
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from ..registry import Registry
 from .base import DEFAULT_BACKEND, FALLBACKS, Bounds, Resolution, Resolver, Status
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+    from ..scenario import Scenario
 
 __all__ = [
     "DEFAULT_BACKEND",
@@ -32,7 +37,7 @@ __all__ = [
 ]
 
 #: Resolvers by name: factory(scenario, robot) -> Resolver.
-RESOLVERS: Registry = Registry("resolver", "mmqp.resolvers")
+RESOLVERS: Registry[Callable[[Scenario, Robot], Resolver]] = Registry("resolver", "mmqp.resolvers")
 RESOLVERS.register(
     "pinv",
     "mmqp.resolve.pseudoinverse:from_scenario",
