@@ -40,7 +40,8 @@ def hex_rgb(color: str) -> tuple[float, float, float]:
     text = color.lstrip("#")
     if len(text) != 6 or any(c not in _HEX_DIGITS for c in text):
         raise reject("colour", color, "a hex colour '#rrggbb'")
-    return tuple(int(text[i : i + 2], 16) / 255.0 for i in (0, 2, 4))  # type: ignore[return-value]
+    r, g, b = (int(text[i : i + 2], 16) / 255.0 for i in (0, 2, 4))
+    return r, g, b
 
 
 def scene_path(text: str) -> MeshcatPath:
