@@ -15,8 +15,12 @@ Every experiment runs its scenarios (cells) here: ``mmqp paper`` in this process
   progress callbacks and, with ``keep_runs``, the Run itself), on a
   ``ProcessPoolExecutor`` with the ``spawn`` start method (each worker with one
   BLAS thread, :data:`WORKER_ENVIRONMENT`), or on the Dask scheduler at an
-  address (``pip install mmqp[sweep]``). With a run folder the worker saves the
-  Run itself, so on a cluster the folder must be on a shared file system.
+  address (``pip install mmqp[sweep]``; the address is checked first,
+  :func:`check_scheduler_address`). Each local worker ends within about a second
+  of this process's death, SIGKILL included (:mod:`mmqp.experiments.lifeline`),
+  so no orphan goes on computing cells whose results nobody records. With a run
+  folder the worker saves the Run itself, so on a cluster the folder must be on
+  a shared file system.
 
 Ctrl-C raises KeyboardInterrupt out of the iterator; the cells already yielded
 (and their saved Runs) are kept, the pending ones are cancelled. Scripts that run
@@ -42,6 +46,7 @@ from ..errors import ConfigError, MmqpError, SimulationError
 from ..provenance import versions
 from ..scenario import Scenario
 from .keys import cell_key
+from .lifeline import watch_parent
 
 if TYPE_CHECKING:
     from ..run import Run
@@ -322,7 +327,9 @@ def _run_here(
 
 def _run_pool(tasks: Sequence[Task], count: int, keep_runs: bool) -> Iterator[CellOutcome]:
     context = multiprocessing.get_context("spawn")
-    pool = concurrent.futures.ProcessPoolExecutor(max_workers=count, mp_context=context)
+    pool = concurrent.futures.ProcessPoolExecutor(
+        max_workers=count, mp_context=context, initializer=watch_parent, initargs=(os.getpid(),)
+    )
     try:
         with _worker_environment():  # the workers start on the first submissions
             futures = {

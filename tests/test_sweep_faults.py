@@ -1,0 +1,131 @@
+"""Faults of the sweep machinery: orphans after a kill, bad addresses, keys, limits."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from mmqp.experiments.sweep import load_sweep_spec
+
+psutil = pytest.importorskip("psutil")
+
+#: 12 short kinematic cells, slow enough to kill the sweep in the middle.
+SPEC = """\
+[sweep]
+name = "faults"
+
+[base]
+plant = "kinematic"
+path = "circle"
+distance = 2.5
+
+[grid]
+k = [0.25, 0.5, 1.0, 2.0]
+v_max = [0.3, 0.4, 0.5]
+"""
+
+
+def _alive(pids):
+    alive = []
+    for pid in pids:
+        try:
+            if psutil.Process(pid).status() != psutil.STATUS_ZOMBIE:
+                alive.append(pid)
+        except psutil.NoSuchProcess:
+            pass
+    return alive
+
+
+@pytest.mark.slow
+def test_sigkilled_coordinator_takes_its_workers_and_tracker_with_it(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "mmqp.cli", "sweep", str(spec), "--out", str(out),
+               "--workers", "2", "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(
+        command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    results = out / "results.jsonl"
+    coordinator = psutil.Process(proc.pid)
+    children = []
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline:
+            children = coordinator.children(recursive=True)
+            if len(children) >= 2 and results.is_file() and results.read_bytes().count(b"\n"):
+                break
+            assert proc.poll() is None, "the sweep ended before it could be killed"
+            time.sleep(0.02)
+        else:
+            pytest.fail("no row and no workers within 120 s")
+        children = coordinator.children(recursive=True)
+        os.kill(proc.pid, signal.SIGKILL)  # the coordinator only, not its group
+        proc.wait()
+        pids = [c.pid for c in children]
+        stop = time.monotonic() + 5
+        while _alive(pids) and time.monotonic() < stop:
+            time.sleep(0.05)
+        survivors = _alive(pids)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL) if _alive([proc.pid]) else None
+        for pid in _alive([c.pid for c in children]):
+            os.kill(pid, signal.SIGKILL)
+    assert survivors == [], f"children outlived the coordinator: {survivors}"
+    before = results.read_text().splitlines()
+    assert 1 <= len(before) < 12
+    resumed = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"({12 - len(before)} run now, {len(before)} already on disk" in resumed.stdout
+    after = results.read_text().splitlines()
+    assert after[: len(before)] == before  # kept byte for byte
+    keys = [json.loads(line)["key"] for line in after]
+    assert sorted(keys) == sorted(c.key for c in load_sweep_spec(spec).cells())
+
+
+#: A middle process that starts a watched grandchild (polling only, no prctl), prints
+#: its pid and waits to be killed.
+_MIDDLE = """\
+import os, subprocess, sys, time
+child = subprocess.Popen([sys.executable, "-c", sys.argv[1], str(os.getpid())])
+print(child.pid, flush=True)
+time.sleep(60)
+"""
+
+_WATCHED = """\
+import sys
+from mmqp.experiments import lifeline
+lifeline._poll(int(sys.argv[1]), 0.05)
+"""
+
+
+def test_the_polling_fallback_ends_a_worker_whose_parent_died():
+    middle = subprocess.Popen(
+        [sys.executable, "-c", _MIDDLE, _WATCHED], stdout=subprocess.PIPE, text=True
+    )
+    grandchild = int(middle.stdout.readline())
+    try:
+        assert _alive([grandchild])
+        middle.kill()
+        middle.wait()
+        stop = time.monotonic() + 5
+        while _alive([grandchild]) and time.monotonic() < stop:
+            time.sleep(0.05)
+        assert not _alive([grandchild])
+    finally:
+        for pid in _alive([grandchild]):
+            os.kill(pid, signal.SIGKILL)
+        middle.stdout.close()
+
+
+def test_parent_death_signal_is_set_on_linux():
+    from mmqp.experiments.lifeline import parent_death_signal
+
+    code = "from mmqp.experiments.lifeline import parent_death_signal as p; print(p())"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.stdout.strip() == str(sys.platform.startswith("linux"))
+    assert callable(parent_death_signal)
