@@ -129,3 +129,43 @@ def test_parent_death_signal_is_set_on_linux():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.stdout.strip() == str(sys.platform.startswith("linux"))
     assert callable(parent_death_signal)
+
+
+# ---------------------------------------------------------------- scheduler addresses
+
+
+@pytest.mark.parametrize(
+    "address",
+    ["not-an-address", "tcp://127.0.0.1", "tcp://:8786", "http://h:1", "tcp://h:0", "tcp://h:x"],
+)
+def test_a_scheduler_that_is_no_address_is_refused_in_one_line(tmp_path, capsys, address):
+    from mmqp.cli import main
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    code = main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--scheduler", address])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1
+    assert f"--scheduler = {address!r} is not accepted; accepted: a Dask scheduler" in err
+    assert not (tmp_path / "o" / "results.jsonl").exists()
+    assert main(["compare", "--quick", "--scheduler", address]) == 2
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "tls://[::1]:1", "inproc://x/1"])
+def test_scheduler_addresses_that_are_accepted(address):
+    from mmqp.experiments.runner import check_scheduler_address
+
+    assert check_scheduler_address(address) == address
+
+
+def test_a_scheduler_that_does_not_answer_times_out_in_one_line(monkeypatch):
+    pytest.importorskip("distributed")
+    from mmqp.experiments import runner
+
+    monkeypatch.setattr(runner, "DASK_CONNECT_TIMEOUT", 1.0)
+    start = time.monotonic()
+    with pytest.raises(runner.SweepError, match="cannot reach the Dask scheduler") as info:
+        list(runner.run_cells([({"plant": "kinematic"}, None)], scheduler="tcp://127.0.0.1:1"))
+    assert time.monotonic() - start < 20
+    assert "\n" not in str(info.value)

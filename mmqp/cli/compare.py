@@ -119,7 +119,16 @@ def _add_sweep_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_sweep)
 
 
+def _check_scheduler(args: argparse.Namespace) -> None:
+    """Refuse a --scheduler that is not an address, before anything runs (exit 2)."""
+    if args.scheduler is not None:
+        from ..experiments.runner import check_scheduler_address
+
+        check_scheduler_address(args.scheduler, "--scheduler")
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
+    _check_scheduler(args)
     if args.scheduler is not None:
         _require_extra("distributed", "sweep", "--scheduler (a Dask cluster)")
     from tqdm import tqdm
@@ -159,6 +168,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    if not args.report:
+        _check_scheduler(args)
     if args.scheduler is not None and not args.report:
         _require_extra("distributed", "sweep", "--scheduler (a Dask cluster)")
     from tqdm import tqdm

@@ -41,7 +41,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-from ..checks import check_integer
+from ..checks import check_integer, one_of, reject
 from ..errors import ConfigError, MmqpError, SimulationError
 from ..provenance import versions
 from ..scenario import Scenario
@@ -56,10 +56,12 @@ __all__ = [
     "ENERGY_METRICS",
     "METRIC_KEYS",
     "RESULTS_FORMAT",
+    "SCHEDULER_SCHEMES",
     "WORKER_ENVIRONMENT",
     "CellOutcome",
     "SweepError",
     "Task",
+    "check_scheduler_address",
     "execute",
     "local_workers",
     "metrics_of",
@@ -96,6 +98,38 @@ WORKER_ENVIRONMENT = MappingProxyType(
 
 #: Seconds to wait for a Dask scheduler to answer.
 DASK_CONNECT_TIMEOUT = 30.0
+
+#: Address schemes of a Dask scheduler (``inproc`` needs no host and port).
+SCHEDULER_SCHEMES = ("tcp", "tls", "ucx", "ws", "wss", "inproc")
+
+_ADDRESS_ACCEPTED = (
+    f"a Dask scheduler address scheme://host:port, scheme {one_of(SCHEDULER_SCHEMES)} "
+    "and port 1-65535, e.g. tcp://127.0.0.1:8786"
+)
+
+
+def check_scheduler_address(address: Any, name: str = "scheduler") -> str:
+    """Return a Dask scheduler address once its scheme, host and port are checked.
+
+    Raises:
+        ConfigError: Not ``scheme://host:port`` with a known scheme (one line, in the
+            one wording), before anything connects.
+    """
+    if not isinstance(address, str):
+        raise reject(name, address, _ADDRESS_ACCEPTED, error=ConfigError)
+    scheme, sep, rest = address.partition("://")
+    if not sep or scheme not in SCHEDULER_SCHEMES:
+        raise reject(name, address, _ADDRESS_ACCEPTED, error=ConfigError)
+    if scheme == "inproc":
+        if not rest:
+            raise reject(name, address, _ADDRESS_ACCEPTED, error=ConfigError)
+        return address
+    host, colon, port = rest.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    valid_host = bool(host) and not any(c in host for c in "/?#@ ")
+    if not colon or not valid_host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise reject(name, address, _ADDRESS_ACCEPTED, error=ConfigError)
+    return address
 
 
 class SweepError(MmqpError):
@@ -278,10 +312,13 @@ def run_cells(
             now and then while it runs (in this process only).
 
     Raises:
-        ConfigError: ``workers`` is not an integer >= 1.
+        ConfigError: ``workers`` is not an integer >= 1, or ``scheduler`` is not an
+            address (:func:`check_scheduler_address`).
         SweepError: The scheduler cannot be reached or a worker was lost.
         KeyboardInterrupt: Ctrl-C; pending cells are cancelled.
     """
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
     tasks = [Task(*task) for task in tasks]
     if not tasks:
         return
@@ -377,10 +414,12 @@ def _dask_client(scheduler: str) -> Any:
         ) from exc
     try:
         return Client(scheduler, timeout=DASK_CONNECT_TIMEOUT, set_as_default=False)
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__  # one line
         raise SweepError(
-            f"cannot reach the Dask scheduler at {scheduler!r} ({exc}); give the address a "
-            "running scheduler prints, e.g. tcp://127.0.0.1:8786"
+            f"cannot reach the Dask scheduler at {scheduler!r} within "
+            f"{DASK_CONNECT_TIMEOUT:g} s ({reason}); give the address a running scheduler "
+            "prints, e.g. tcp://127.0.0.1:8786"
         ) from exc
 
 
