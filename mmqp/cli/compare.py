@@ -196,7 +196,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if spec is None:  # --out without SPEC and without --report
         print("mmqp sweep: error: give SPEC.toml to run a sweep", file=sys.stderr)
         return EXIT_BAD_INPUT
-    total = len(spec.cells())
+    total = spec.cell_count
     bar = tqdm(total=total, unit="cell", desc="cells", disable=not args.progress or None)
 
     def progress(row: object, done: int, count: int) -> None:
@@ -228,4 +228,4 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         f"in {result.wall_time:.1f} s; results in {out}/results.csv"
     )
     print(f"summary: mmqp sweep {args.spec} --out {out} --report")
-    return EXIT_OK
+    return EXIT_FAILED if result.failed else EXIT_OK

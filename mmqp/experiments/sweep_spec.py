@@ -33,7 +33,7 @@ import itertools
 import logging
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
@@ -48,6 +48,7 @@ from .keys import cell_key
 
 __all__ = [
     "DISTRIBUTIONS",
+    "MAX_CELLS",
     "SPEC_TABLES",
     "SWEEP_KEYS",
     "Cell",
@@ -68,6 +69,9 @@ SWEEP_KEYS = ("name", "samples", "seed")
 
 #: Tables of a spec.
 SPEC_TABLES = ("sweep", "base", "grid", "random")
+
+#: Most cells one spec may expand to (checked before any cell is built).
+MAX_CELLS = 100_000
 
 
 @dataclass(frozen=True)
@@ -162,6 +166,23 @@ class SweepSpec:
                 error=ConfigError,
                 where=f"{self.origin}: [sweep] ",
             )
+        if self.cell_count > MAX_CELLS:
+            sizes = " x ".join(str(len(v)) for _, v in self.grid)
+            if self.random:
+                sizes = f"{sizes} x {self.samples} samples" if sizes else f"{self.samples} samples"
+            raise reject(
+                "cells",
+                self.cell_count,
+                f"at most MAX_CELLS = {MAX_CELLS} cells per spec ({sizes}); split the sweep "
+                "or lower samples",
+                error=ConfigError,
+                where=f"{self.origin}: ",
+            )
+
+    @property
+    def cell_count(self) -> int:
+        """Cells the spec expands to before repeats are dropped (computed, not built)."""
+        return math.prod(len(v) for _, v in self.grid) * (self.samples if self.random else 1)
 
     def cells(self) -> tuple[Cell, ...]:
         """Expand the spec: every random sample crossed with every grid point.
@@ -169,19 +190,24 @@ class SweepSpec:
         Raises:
             ConfigError: A cell's scenario is invalid (the message names the cell's values).
         """
+        return tuple(self.iter_cells())
+
+    def _draws(self) -> Iterator[tuple[tuple[str, Any], ...]]:
+        if not self.random:
+            yield ()
+            return
+        rng = np.random.default_rng(self.seed)
+        for _ in range(self.samples):
+            yield tuple((k, dist.sample(rng)) for k, dist in self.random)
+
+    def iter_cells(self) -> Iterator[Cell]:
+        """Yield the cells one by one, as :meth:`cells` lists them (lazily)."""
         base = Scenario(**self.base)
         grid_keys = [k for k, _ in self.grid]
-        points = list(itertools.product(*(values for _, values in self.grid))) or [()]
-        rng = np.random.default_rng(self.seed)
-        draws: list[tuple[tuple[str, Any], ...]] = [()]
-        if self.random:
-            draws = [
-                tuple((k, dist.sample(rng)) for k, dist in self.random) for _ in range(self.samples)
-            ]
-        cells = []
         seen: dict[str, int] = {}
-        for drawn in draws:
-            for point in points:
+        count = 0
+        for drawn in self._draws():
+            for point in itertools.product(*(values for _, values in self.grid)):
                 values = tuple(zip(grid_keys, point, strict=True)) + drawn
                 try:
                     scenario = base.replace(**dict(values))
@@ -191,12 +217,12 @@ class SweepSpec:
                 key = cell_key(scenario)
                 if key in seen:
                     logger.warning(
-                        "cell %d repeats cell %d (same scenario); run once", len(cells), seen[key]
+                        "cell %d repeats cell %d (same scenario); run once", count, seen[key]
                     )
                     continue
-                seen[key] = len(cells)
-                cells.append(Cell(len(cells), key, scenario, values))
-        return tuple(cells)
+                seen[key] = count
+                yield Cell(count, key, scenario, values)
+                count += 1
 
     def to_dict(self) -> dict[str, Any]:
         """Return the spec as JSON-ready data."""
@@ -238,6 +264,8 @@ def load_sweep_spec(path: str | os.PathLike[str]) -> SweepSpec:
     base = parse_scenario_fields(
         data.get("base", {}), origin=origin, text=text, base_dir=folder, table="base"
     )
+    if "path" in base:
+        check_path_file(base["path"], f"{origin}: [base] ")
     try:
         Scenario(**base)
     except ConfigError as exc:
@@ -279,11 +307,38 @@ def _sweep_table(
                 f"{where}key {key!r} is not accepted; accepted: {', '.join(SWEEP_KEYS)}"
             )
     name = head.get("name", FilePath(os.fspath(path)).stem)
-    if not isinstance(name, str):
-        raise reject("name", name, "a string", error=ConfigError, where=where)
+    if not isinstance(name, str) or not _confined(name):
+        raise reject(
+            "name",
+            name,
+            "a folder name inside sweeps/: not empty, no slash or backslash, not '.' or '..'",
+            error=ConfigError,
+            where=where,
+        )
     samples = check_integer("samples", head.get("samples", 0), 0, error=ConfigError, where=where)
     seed = check_integer("seed", head.get("seed", 0), 0, error=ConfigError, where=where)
     return name, samples, seed
+
+
+def _confined(name: str) -> bool:
+    """Whether ``name`` is one folder name (it cannot leave the sweeps folder)."""
+    return bool(name.strip()) and name not in (".", "..") and not any(c in name for c in "/\\:\0")
+
+
+def check_path_file(value: Any, where: str) -> Any:
+    """Refuse a path that is neither a preset name nor an existing file (up front)."""
+    from ..presets import PRESET_NAMES
+
+    if isinstance(value, str) and value not in PRESET_NAMES and not os.path.isfile(value):
+        raise reject(
+            "path",
+            value,
+            "a path preset name (`mmqp presets`) or an existing CSV/NPY file (relative to "
+            "the spec's folder or the working directory)",
+            error=ConfigError,
+            where=where,
+        )
+    return value
 
 
 def _grid(
@@ -324,7 +379,7 @@ def _check_sweep_key(key: str, where: str) -> None:
 def _check_item(key: str, value: Any, where: str, folder: FilePath | None = None) -> Any:
     checked = check_value(key, value, where)
     if key == "path":
-        checked = resolve_path(checked, folder)
+        checked = check_path_file(resolve_path(checked, folder), where)
     try:
         Scenario().replace(**{key: checked})
     except ConfigError as exc:
