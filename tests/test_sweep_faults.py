@@ -169,3 +169,119 @@ def test_a_scheduler_that_does_not_answer_times_out_in_one_line(monkeypatch):
         list(runner.run_cells([({"plant": "kinematic"}, None)], scheduler="tcp://127.0.0.1:1"))
     assert time.monotonic() - start < 20
     assert "\n" not in str(info.value)
+
+
+# ---------------------------------------------------------------- keys, names, limits
+
+_CSV_SPEC = """\
+[base]
+plant = "kinematic"
+distance = 1.0
+[grid]
+path = ["line.csv"]
+k = [0.5, 1.0]
+"""
+
+
+def _line_csv(folder, length=3.0):
+    import numpy as np
+
+    folder.mkdir(parents=True, exist_ok=True)
+    points = np.column_stack([np.linspace(0, length, 40), np.zeros(40), np.full(40, 0.8)])
+    np.savetxt(folder / "line.csv", points, delimiter=",")
+
+
+def test_cells_are_keyed_by_the_bytes_of_their_path_file(tmp_path):
+    for name in ("a", "b"):
+        _line_csv(tmp_path / name)
+        (tmp_path / name / "spec.toml").write_text(_CSV_SPEC, encoding="utf-8")
+    a = [c.key for c in load_sweep_spec(tmp_path / "a" / "spec.toml").cells()]
+    b = [c.key for c in load_sweep_spec(tmp_path / "b" / "spec.toml").cells()]
+    assert a == b  # the same file in another folder: the same cells
+    _line_csv(tmp_path / "b", length=2.0)  # edited: other bytes, other cells
+    os.utime(tmp_path / "b" / "line.csv", ns=(1, 1))
+    edited = [c.key for c in load_sweep_spec(tmp_path / "b" / "spec.toml").cells()]
+    assert not set(edited) & set(a)
+
+
+def test_the_key_version_is_2():
+    from mmqp.experiments.keys import KEY_VERSION
+
+    assert KEY_VERSION == 2
+
+
+@pytest.mark.parametrize("name", ["../escape", "/tmp/abs", "..", "a/b", ""])
+def test_a_sweep_name_that_leaves_the_sweeps_folder_is_refused(tmp_path, capsys, name):
+    from mmqp.cli import main
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC.replace('name = "faults"', f"name = {name!r}"), encoding="utf-8")
+    assert main(["sweep", str(spec)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert f"name = {name!r} is not accepted; accepted: a folder name inside sweeps/" in err
+
+
+def test_a_missing_path_file_is_reported_before_any_cell_runs(tmp_path, capsys):
+    from mmqp.cli import main
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_CSV_SPEC.replace("line.csv", "missing.csv"), encoding="utf-8")
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "path = 'missing.csv' is not accepted; accepted: a path preset name" in err
+    assert not out.exists()
+    base = tmp_path / "base.toml"
+    base.write_text('[base]\npath = "gone.npy"\n[grid]\nk = [1.0]\n', encoding="utf-8")
+    assert main(["sweep", str(base), "--out", str(out)]) == 2
+    assert "path = " in capsys.readouterr().err and not out.exists()
+
+
+def test_a_spec_over_max_cells_is_refused_before_anything_is_built(tmp_path, monkeypatch):
+    from mmqp.errors import ConfigError
+    from mmqp.experiments import sweep_spec
+
+    def no_expansion(*args, **kwargs):  # pragma: no cover - the point is it is not called
+        raise AssertionError("expanded")
+
+    monkeypatch.setattr(sweep_spec.SweepSpec, "iter_cells", no_expansion)
+    spec = tmp_path / "big.toml"
+    spec.write_text(
+        "[sweep]\nsamples = 100000000\n[base]\nplant = 'kinematic'\n"
+        "[grid]\nk = [0.5, 1.0]\n[random]\nv_max = { uniform = [0.3, 0.5] }\n",
+        encoding="utf-8",
+    )
+    with pytest.raises(ConfigError) as info:
+        load_sweep_spec(spec)
+    message = str(info.value)
+    assert "cells = 200000000 is not accepted; accepted: at most MAX_CELLS = 100000" in message
+    assert sweep_spec.MAX_CELLS == 100_000
+
+
+def test_cells_are_expanded_lazily(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    loaded = load_sweep_spec(spec)
+    lazy = loaded.iter_cells()
+    first = next(lazy)
+    assert first.index == 0 and loaded.cell_count == 12
+    assert [c.key for c in loaded.cells()] == [first.key] + [c.key for c in lazy]
+
+
+@pytest.mark.slow
+def test_mmqp_sweep_exits_1_when_a_cell_failed(tmp_path):
+    import numpy as np
+
+    from mmqp.cli import main
+
+    high = np.column_stack([np.linspace(0, 5, 50), np.zeros(50), np.full(50, 3.0)])
+    np.savetxt(tmp_path / "high.csv", high, delimiter=",")
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        '[base]\nplant = "kinematic"\ndistance = 1.0\n[grid]\npath = ["circle", "high.csv"]\n',
+        encoding="utf-8",
+    )
+    args = ["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--no-progress"]
+    assert main(args) == 1
+    assert main(args) == 1  # resumed: the failed cell is kept, still reported
