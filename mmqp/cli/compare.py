@@ -93,7 +93,8 @@ def _add_sweep_parser(sub: argparse._SubParsersAction) -> None:
             "on local processes, or on a Dask cluster with --scheduler. Each finished cell is "
             "appended to OUT/results.jsonl (one line, fsync'ed) and OUT/results.csv is "
             "rewritten atomically; started again, the sweep skips every finished cell (cells "
-            "are keyed by a hash of their scenario). --report summarises OUT: the best cells "
+            "are keyed by a hash of their scenario and of the path file's bytes). --report "
+            "summarises OUT: the best cells "
             "and the Pareto front of energy vs RMS error (report.txt, pareto.csv, pareto.png, "
             "report.html)."
         ),

@@ -15,8 +15,9 @@ A sweep is three parts, each a module of its own, joined by :func:`run_sweep`:
 
 **Cells and their keys.** Each cell is one Scenario; its key is a stable hash
 (:func:`cell_key`, SHA-256 of the scenario's canonical JSON, 16 hex digits) of
-every field, so the same scenario has the same key in every sweep and on every
-machine, and a cell is never run twice for one results folder. The key does not
+every field, a path file standing for the SHA-256 of its bytes, so the same
+scenario has the same key in every sweep, folder and machine, an edited path file
+is a new cell, and a cell is never run twice for one results folder. The key does not
 hold mmqp's version: rows kept from an older version stay (each row records the
 package versions that produced it); start a new folder to recompute them.
 
@@ -29,7 +30,9 @@ simulates one scenario and returns its row; this process alone writes the result
 output folder must be on a shared file system). Scripts that run local workers
 need the usual ``if __name__ == "__main__":`` guard.
 
-A sweep started again on the same folder (after Ctrl-C, SIGKILL, a lost worker)
+The local workers die with this process (:mod:`mmqp.experiments.lifeline`), so
+after a SIGKILL nothing goes on computing cells that nobody records. A sweep
+started again on the same folder (after Ctrl-C, SIGKILL, a lost worker)
 reads the table, skips every cell whose key it holds, and runs the rest. Cells
 that failed with an mmqp error (an unreachable path, a QP failure) are finished
 cells with status ``failed``: they are not retried. Infrastructure failures (a
