@@ -14,6 +14,11 @@ Two guards, both installed by :func:`watch_parent`:
   died before ``prctl`` ran): a daemon thread that polls ``os.getppid()`` every
   :data:`POLL_SECONDS` and ends the process once the parent pid is gone.
 
+The parent-death signal follows the *thread* that started the worker: the pool's
+workers are started by the thread iterating :func:`~mmqp.experiments.runner.run_cells`,
+which outlives them. On Windows ``os.getppid()`` does not change when the parent
+dies, so there the watch does nothing (no ``prctl`` either).
+
 With every worker gone, the multiprocessing resource tracker (which the workers
 hold open) reads end-of-file and exits too.
 """
