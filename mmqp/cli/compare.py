@@ -93,7 +93,8 @@ def _add_sweep_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
             "on local processes, or on a Dask cluster with --scheduler. Each finished cell is "
             "appended to OUT/results.jsonl (one line, fsync'ed) and OUT/results.csv is "
             "rewritten atomically; started again, the sweep skips every finished cell (cells "
-            "are keyed by a hash of their scenario). --report summarises OUT: the best cells "
+            "are keyed by a hash of their scenario and of the path file's bytes). --report "
+            "summarises OUT: the best cells "
             "and the Pareto front of energy vs RMS error (report.txt, pareto.csv, pareto.png, "
             "report.html)."
         ),
@@ -119,7 +120,16 @@ def _add_sweep_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.set_defaults(func=_cmd_sweep)
 
 
+def _check_scheduler(args: argparse.Namespace) -> None:
+    """Refuse a --scheduler that is not an address, before anything runs (exit 2)."""
+    if args.scheduler is not None:
+        from ..experiments.runner import check_scheduler_address
+
+        check_scheduler_address(args.scheduler, "--scheduler")
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
+    _check_scheduler(args)
     if args.scheduler is not None:
         _require_extra("distributed", "sweep", "--scheduler (a Dask cluster)")
     from tqdm import tqdm
@@ -159,6 +169,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    if not args.report:
+        _check_scheduler(args)
     if args.scheduler is not None and not args.report:
         _require_extra("distributed", "sweep", "--scheduler (a Dask cluster)")
     from tqdm import tqdm
@@ -185,7 +197,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if spec is None:  # --out without SPEC and without --report
         print("mmqp sweep: error: give SPEC.toml to run a sweep", file=sys.stderr)
         return EXIT_BAD_INPUT
-    total = len(spec.cells())
+    total = spec.cell_count
     bar = tqdm(total=total, unit="cell", desc="cells", disable=not args.progress or None)
 
     def progress(row: object, done: int, count: int) -> None:
@@ -217,4 +229,4 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         f"in {result.wall_time:.1f} s; results in {out}/results.csv"
     )
     print(f"summary: mmqp sweep {args.spec} --out {out} --report")
-    return EXIT_OK
+    return EXIT_FAILED if result.failed else EXIT_OK
