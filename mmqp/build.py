@@ -24,6 +24,7 @@ from .path import Path
 from .presets import load_path
 from .resolve import RESOLVERS
 from .robot import Robot, load_robot
+from .sanity import check_sanity
 from .scenario import Scenario
 from .secondary import SECONDARIES, max_manipulability_posture
 from .speed import SPEED_LAWS
@@ -150,6 +151,7 @@ def build(
     robot = robot if robot is not None else load_robot(scenario.robot)
     path = path if path is not None else load_path(scenario.path)
     check_reachable(robot, path)
+    check_sanity(scenario, robot, path, _internal_step(scenario))
     secondary = SECONDARIES.create(scenario.secondary, scenario, robot, path)
     controller = KinematicController(
         robot,
@@ -167,3 +169,12 @@ def build(
     q0 = initial_configuration(robot, path, q_arm)
     tracking = PLANTS.create(scenario.plant, scenario, robot)
     return Simulation(scenario, robot, path, controller, q0, tracking)
+
+
+def _internal_step(scenario: Scenario) -> float | None:
+    """The dynamic plant's internal step [s], or None for another plant."""
+    if scenario.plant != "dynamic":
+        return None
+    from .plant.options import DEFAULT_DT
+
+    return DEFAULT_DT

@@ -17,6 +17,8 @@ import numbers
 from collections.abc import Iterable
 from typing import Any
 
+import numpy as np
+
 from .errors import MmqpError, ParameterError
 
 __all__ = [
@@ -28,6 +30,7 @@ __all__ = [
     "check_string",
     "one_of",
     "reject",
+    "show",
 ]
 
 
@@ -51,7 +54,25 @@ def reject(
     Returns:
         The exception, for the caller to raise.
     """
-    return error(f"{where}{name} = {value!r} is not accepted; accepted: {accepted}")
+    return error(f"{where}{name} = {show(value)} is not accepted; accepted: {accepted}")
+
+
+def show(value: Any) -> str:
+    """Return ``value`` as a message shows it: ``repr``, but NumPy values plainly.
+
+    ``np.float64(0.5)`` reads ``0.5``, an array reads as a list, a NumPy integer
+    or boolean as the Python one, so no message carries NumPy's type names.
+    """
+    if isinstance(value, np.ndarray):
+        return repr(value.tolist())
+    if isinstance(value, np.generic):
+        return repr(value.item())
+    if isinstance(value, (list, tuple)):
+        parts = [show(v) for v in value]
+        if isinstance(value, tuple):
+            return "(" + ", ".join(parts) + ("," if len(parts) == 1 else "") + ")"
+        return "[" + ", ".join(parts) + "]"
+    return repr(value)
 
 
 def one_of(options: Iterable[Any]) -> str:

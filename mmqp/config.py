@@ -148,6 +148,8 @@ def read_toml(path: str | os.PathLike[str]) -> tuple[dict[str, Any], str]:
             (the message gives ``file:line:column`` and tomllib's reason).
     """
     file = FilePath(os.fspath(path))
+    if file.is_dir():
+        raise ConfigError(f"{file}: is a directory; give the path of a TOML file")
     if not file.is_file():
         raise ConfigError(f"{file}: no such file; give the path of a TOML file")
     try:

@@ -8,18 +8,22 @@ A Run saved to a folder is three files:
 * ``run.csv``: the main per-tick columns (time, progress, positions, error,
   speeds, solve time), for spreadsheets.
 
-Every file is written to a temporary file in the same folder and moved into
-place with ``os.replace``, so a reader never sees half a file and an
-interrupted write leaves the previous version intact.
+Every file is written to a temporary file and moved into place with
+``os.replace``, so a reader never sees half a file; a Run's three files are
+written as a set into a temporary sibling folder that then replaces the Run
+folder by renames, so an interrupted save leaves the previous Run intact.
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import io
 import json
+import logging
 import os
+import shutil
 import tempfile
 import zipfile
 from collections.abc import Iterator
@@ -28,8 +32,9 @@ from typing import IO, Any
 
 import numpy as np
 
-from .columns import RUN_ARRAYS, csv_table
+from .columns import COLUMNS, RUN_ARRAYS, csv_table
 from .errors import RunFileError
+from .outputs import check_output_folder
 from .run import Run, RunSummary
 
 __all__ = [
@@ -46,6 +51,11 @@ RUN_FORMAT = "mmqp-run"
 
 #: Version of the Run file layout; a file of another version is refused.
 RUN_FORMAT_VERSION = 1
+
+#: The fields of a Run file's header (others, from a newer mmqp, are ignored).
+HEADER_FIELDS = ("format", "version", "scenario", "summary", "meta")
+
+logger = logging.getLogger(__name__)
 
 #: Permissions of a new file (a replaced file keeps its own).
 NEW_FILE_MODE = 0o644
@@ -97,19 +107,53 @@ def _header(run: Run) -> dict[str, Any]:
 def save_run(run: Run, folder: str | os.PathLike[str]) -> FilePath:
     """Save a Run into ``folder`` (created if needed) as run.npz, summary.json and run.csv.
 
+    The three files are written as a set: into a temporary sibling folder, which
+    then replaces ``folder`` by renames, so a reader (or a crash) sees the old Run
+    or the new one, never a mix. ``folder`` must be new, empty or a Run folder
+    (:func:`mmqp.outputs.check_output_folder`); the old Run's plots go with it.
+
     Returns:
         The path of ``run.npz``.
+
+    Raises:
+        RunFileError: ``folder`` is a file or holds files that are not a Run's.
+        OSError: A write failed (the old Run, if any, is left intact).
     """
     folder = FilePath(folder)
+    check_output_folder(folder, "folder")
+    folder.parent.mkdir(parents=True, exist_ok=True)
     header = _header(run)
     buffer = io.BytesIO()
     np.savez_compressed(buffer, __meta__=np.array(json.dumps(header)), **run.arrays)
-    with atomic_write(folder / "run.npz", "wb") as f:
-        f.write(buffer.getvalue())
-    write_json(folder / "summary.json", header)
-    with atomic_write(folder / "run.csv") as f:
-        _write_csv(run, f)
+    staging = FilePath(tempfile.mkdtemp(prefix=f".{folder.name}.new-", dir=folder.parent))
+    try:
+        os.chmod(staging, 0o755)
+        with atomic_write(staging / "run.npz", "wb") as f:
+            f.write(buffer.getvalue())
+        write_json(staging / "summary.json", header)
+        with atomic_write(staging / "run.csv") as f:
+            _write_csv(run, f)
+        _swap_in(staging, folder)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
     return folder / "run.npz"
+
+
+def _swap_in(staging: FilePath, folder: FilePath) -> None:
+    """Move the complete ``staging`` folder onto ``folder`` by renames."""
+    if not folder.exists():
+        os.rename(staging, folder)
+        return
+    old = FilePath(tempfile.mkdtemp(prefix=f".{folder.name}.old-", dir=folder.parent))
+    os.rmdir(old)
+    os.rename(folder, old)  # from here to the next rename, the old Run is in `old`
+    try:
+        os.rename(staging, folder)
+    except BaseException:
+        os.rename(old, folder)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def _write_csv(run: Run, f: IO[str]) -> None:
@@ -145,16 +189,93 @@ def load_run(path: str | os.PathLike[str]) -> Run:
         raise RunFileError(
             f"Run file {str(path)!r} is truncated or corrupt ({type(exc).__name__}: {exc})"
         ) from exc
+    return _run_from(str(path), header, arrays)
+
+
+def _run_from(where: str, header: Any, arrays: dict[str, np.ndarray]) -> Run:
+    """Check a loaded header and arrays; return the Run."""
+    if not isinstance(header, dict):
+        raise RunFileError(
+            f"{where!r}: the header is a JSON {type(header).__name__}; an mmqp Run's is an object"
+        )
     if header.get("format") != RUN_FORMAT:
-        raise RunFileError(f"{str(path)!r} is not an mmqp Run (format {header.get('format')!r})")
+        raise RunFileError(f"{where!r} is not an mmqp Run (format {header.get('format')!r})")
     if header.get("version") != RUN_FORMAT_VERSION:
         raise RunFileError(
-            f"Run file {str(path)!r} has format version {header.get('version')!r}; this mmqp "
+            f"Run file {where!r} has format version {header.get('version')!r}; this mmqp "
             f"reads version {RUN_FORMAT_VERSION} (re-run the scenario to regenerate it)"
         )
+    extra = sorted(set(header) - set(HEADER_FIELDS))
+    if extra:
+        logger.warning("Run file %r: ignoring unknown header fields %s", where, ", ".join(extra))
+    scenario = _object_field(where, header, "scenario")
+    meta = _object_field(where, header, "meta")
+    summary = _summary(where, _object_field(where, header, "summary"))
     missing = [key for key in RUN_ARRAYS if key not in arrays]
     if missing:
-        raise RunFileError(f"Run file {str(path)!r} lacks the arrays {', '.join(missing)}")
+        raise RunFileError(f"Run file {where!r} lacks the arrays {', '.join(missing)}")
+    _check_shapes(where, arrays, meta)
     for array in arrays.values():
         array.flags.writeable = False
-    return Run(header["scenario"], arrays, RunSummary(**header["summary"]), header["meta"])
+    return Run(scenario, arrays, summary, meta)
+
+
+def _object_field(where: str, header: dict[str, Any], key: str) -> dict[str, Any]:
+    if key not in header:
+        raise RunFileError(f"Run file {where!r}: the header has no {key!r} field")
+    value = header[key]
+    if not isinstance(value, dict):
+        raise RunFileError(
+            f"Run file {where!r}: header field {key!r} is a JSON {type(value).__name__}; "
+            "accepted: an object"
+        )
+    return value
+
+
+def _summary(where: str, data: dict[str, Any]) -> RunSummary:
+    """Build the RunSummary: unknown fields ignored, missing optional ones defaulted."""
+    fields = {f.name: f for f in dataclasses.fields(RunSummary)}
+    extra = sorted(set(data) - set(fields))
+    if extra:
+        logger.warning("Run file %r: ignoring unknown summary fields %s", where, ", ".join(extra))
+    values = {key: value for key, value in data.items() if key in fields}
+    for name, field in fields.items():
+        if name in values:
+            continue
+        if field.default is not dataclasses.MISSING:
+            continue  # an optional field an older mmqp did not write: its default
+        raise RunFileError(f"Run file {where!r}: the summary has no {name!r} field")
+    return RunSummary(**values)
+
+
+def _check_shapes(where: str, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+    """Check every known array against :data:`mmqp.columns.COLUMNS`."""
+    K = arrays["t"].shape[0] if arrays["t"].ndim == 1 else None
+    if K is None:
+        raise RunFileError(
+            f"Run file {where!r}: array 't' has shape {arrays['t'].shape}; accepted: (K,)"
+        )
+    sizes: dict[str, int | None] = {
+        "nq": _size(meta.get("nq"), arrays.get("q"), 1),
+        "n": _size(meta.get("n"), arrays.get("v_c"), 1),
+        "actuators": _size(None, arrays.get("tau_m"), 1),
+    }
+    for column in COLUMNS:
+        array = arrays.get(column.name)
+        if array is None:
+            continue
+        expected = (K, *(sizes.get(d, d) if isinstance(d, str) else d for d in column.shape))
+        if array.shape != expected:
+            shown = "(" + ", ".join(str(d) for d in expected) + ("," if len(expected) == 1 else "")
+            raise RunFileError(
+                f"Run file {where!r}: array {column.name!r} has shape {array.shape}; "
+                f"accepted: {shown}) (K = {K} ticks, as 't')"
+            )
+
+
+def _size(declared: Any, array: np.ndarray | None, axis: int) -> int | None:
+    if isinstance(declared, int) and not isinstance(declared, bool):
+        return declared
+    if array is not None and array.ndim > axis:
+        return int(array.shape[axis])
+    return None

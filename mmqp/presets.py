@@ -26,6 +26,7 @@ shorter by less than 1e-4 relative at the default number of points.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -34,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .checks import accepted_number, one_of, reject
-from .errors import PresetNotFoundError
+from .errors import PathError, PresetNotFoundError
 from .path import MIN_POINTS, Path
 
 __all__ = [
@@ -485,4 +486,18 @@ def load_path(spec: str) -> Path:
         return preset(spec)
     if spec.lower().endswith(POINT_FILE_SUFFIXES):
         return Path.from_file(spec)
+    if _looks_like_file(spec):
+        raise reject(
+            "path",
+            spec,
+            f"a preset ({', '.join(PRESET_NAMES)}) or a point-set file ending in "
+            f"{', '.join(POINT_FILE_SUFFIXES)}",
+            error=PathError,
+        )
     return preset(spec)  # raises PresetNotFoundError listing the presets
+
+
+def _looks_like_file(spec: str) -> bool:
+    """True for a name with a file suffix or a folder part, or an existing file."""
+    suffix = os.path.splitext(spec)[1]
+    return bool(suffix) or "/" in spec or os.sep in spec or os.path.exists(spec)

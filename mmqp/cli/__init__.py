@@ -47,6 +47,13 @@ examples:
   mmqp view runs/compare-*/runs/ellipse-roc-pinv --html view.html
   mmqp presets                          list the path presets and their formulas
   mmqp bench --quick                    benchmark smoke test (seconds); full: mmqp bench
+
+exit status:
+  0    done (a Run is complete)
+  1    the simulation failed (the partial Run is saved)
+  2    bad input: a flag, file or value not accepted (nothing was computed)
+  3    the run stalled: no progress along the path (the Run is saved)
+  130  interrupted by Ctrl-C (what was computed is saved)
 """
 
 
@@ -86,20 +93,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``mmqp`` command; return its exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    level = (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return EXIT_BAD_INPUT
+    command = "mmqp"
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = f"mmqp {args.command}" if args.command else command
+        level = (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
+        logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return EXIT_BAD_INPUT
         return args.func(args)
     except MmqpError as exc:
-        print(f"mmqp {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {exc}", file=sys.stderr)
         return EXIT_FAILED if isinstance(exc, SimulationError) else EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        # Ctrl-C wherever it lands (imports, building, saving): one line, no traceback.
+        print(f"{command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

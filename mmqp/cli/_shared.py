@@ -17,6 +17,7 @@ __all__ = [
     "EXIT_FAILED",
     "EXIT_INTERRUPTED",
     "EXIT_OK",
+    "EXIT_STALLED",
     "FLAG_GROUPS",
     "add_option",
     "add_scenario_options",
@@ -32,6 +33,8 @@ EXIT_FAILED = 1
 
 EXIT_BAD_INPUT = 2
 
+#: A run that stopped because its progress along the path stalled (the Run is saved).
+EXIT_STALLED = 3
 
 EXIT_INTERRUPTED = 130
 

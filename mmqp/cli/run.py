@@ -6,15 +6,21 @@ import argparse
 import sys
 import time
 from pathlib import Path as FilePath
+from typing import TYPE_CHECKING
 
 from ..errors import SimulationError
 from ._shared import (
+    EXIT_FAILED,
     EXIT_INTERRUPTED,
     EXIT_OK,
+    EXIT_STALLED,
     _DefaultsFormatter,
     add_scenario_options,
     scenario_overrides,
 )
+
+if TYPE_CHECKING:
+    from ..run import Run
 
 __all__ = ["RUN_DESCRIPTION", "format_summary"]
 
@@ -116,11 +122,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     from ..build import build
     from ..config import compose_scenario
-    from ..io import save_run
+    from ..outputs import check_output_folder
     from ..sim import simulate
 
-    scenario = compose_scenario(args.config, scenario_overrides(args))
     out = args.out or FilePath("runs") / time.strftime("run-%Y%m%d-%H%M%S")
+    check_output_folder(out)  # before any work: a file in the way stops here (exit 2)
+    scenario = compose_scenario(args.config, scenario_overrides(args))
     sim = build(scenario)
     total = scenario.distance
     bar = tqdm(
@@ -138,27 +145,24 @@ def _cmd_run(args: argparse.Namespace) -> int:
             bar.update(step)
             last[0] += step
 
-    code = EXIT_OK
     try:
         run = simulate(sim, progress=progress)
     except SimulationError as exc:
         bar.close()
         if exc.run is not None:
-            save_run(exc.run, out)
-            print(f"saved the partial run in {out}", file=sys.stderr)
+            where = _save(exc.run, out)
+            print(f"saved the partial run in {where}", file=sys.stderr)
         raise
     finally:
         bar.close()
-    save_run(run, out)
-    if args.plots:
+    where = _save(run, out)
+    if args.plots and where == out:
         from ..plots import plot_errors, plot_top_view, plot_velocities
 
         label = f"{scenario.resolver} ({scenario.weights}), {scenario.speed_law} law"
         plot_top_view([(label, run)], out / "top_view.png")
         plot_errors([(label, run)], out / "errors.png")
         plot_velocities([(label, run)], out / "velocities.png")
-    if run.summary.status == "interrupted":
-        code = EXIT_INTERRUPTED
     solver = f" {scenario.solver}" if scenario.resolver == "qp" else ""
     limits = ", ".join(scenario.limits) or "none"
     title = (
@@ -167,8 +171,48 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"({scenario.weights}; limits: {limits})"
     )
     print(format_summary(run.summary.to_dict(), title))
-    print(f"\nRun saved in {out}/ (run.npz, summary.json, run.csv)")
-    return code
+    print(f"\nRun saved in {where}/ (run.npz, summary.json, run.csv)")
+    return _exit_code(run, where != out)
+
+
+def _exit_code(run: Run, moved: bool) -> int:
+    """The exit status of a finished run (see ``mmqp --help``)."""
+    from ..sim import STALL_PROGRESS, STALL_TIME
+
+    status = run.summary.status
+    if status == "interrupted":
+        return EXIT_INTERRUPTED
+    if status == "stalled":
+        s = float(run["s_d"][-1]) if run.ticks else 0.0
+        print(
+            f"mmqp run: error: the run stalled at s = {s:.3f} m (no {STALL_PROGRESS * 100:g} cm "
+            f"of progress in {STALL_TIME:g} s); likely causes: a path of steps too small or "
+            "doubling back on itself, a gain (k, the controller gains) or limits that hold "
+            "the speed near 0, or an unreachable stretch",
+            file=sys.stderr,
+        )
+        return EXIT_STALLED
+    return EXIT_FAILED if moved else EXIT_OK
+
+
+def _save(run: Run, out: FilePath) -> FilePath:
+    """Save ``run`` in ``out``; if that fails, in a fallback folder, and say so."""
+    from ..errors import RunFileError
+    from ..io import save_run
+    from ..outputs import fallback_folder
+
+    try:
+        save_run(run, out)
+        return out
+    except (OSError, RunFileError) as exc:
+        fallback = fallback_folder("run")
+        save_run(run, fallback)
+        print(
+            f"mmqp run: error: could not save the Run in {out} ({exc}); "
+            f"saved it in {fallback} instead",
+            file=sys.stderr,
+        )
+        return fallback
 
 
 def _cmd_presets(args: argparse.Namespace) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path as FilePath
+from typing import Any
 
 from ..errors import MmqpError
 from ._shared import EXIT_OK, _DefaultsFormatter
@@ -60,6 +61,10 @@ def _add_view_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    from ..outputs import check_output_file
+
+    if args.html is not None:
+        check_output_file(args.html, "--html")  # before any work (exit 2)
     try:
         import viz
     except ImportError as exc:
@@ -78,7 +83,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     )
     scene = viz.build_scene(list(zip(labels, runs, strict=True)), options)
     if args.html is not None:
-        out = viz.write_html(scene, args.html)
+        out = _write_html(viz, scene, args.html)
         size = out.stat().st_size / 1e6
         print(f"wrote {out} ({size:.1f} MB): opens offline in any browser, no server needed")
         return EXIT_OK
@@ -90,3 +95,19 @@ def _cmd_view(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             print("stopping the live viewer", file=sys.stderr)
     return EXIT_OK
+
+
+def _write_html(viz: Any, scene: Any, path: FilePath) -> FilePath:
+    """Write the page at ``path``; if that fails, under the temporary folder, and say so."""
+    from ..outputs import fallback_folder
+
+    try:
+        return viz.write_html(scene, path)
+    except OSError as exc:
+        fallback = fallback_folder("view") / path.name
+        out = viz.write_html(scene, fallback)
+        print(
+            f"mmqp view: error: could not write {path} ({exc}); wrote {out} instead",
+            file=sys.stderr,
+        )
+        return out
