@@ -43,9 +43,12 @@ MAX_T0 = 0.2
 #: straight step of a tick cuts the presets' curves (radii down to ~0.5 m).
 MAX_TICK_STEP = 0.1
 
-#: Largest estimated number of control ticks: about half an hour of computing on
-#: the dynamic plant, and a log of a few GB (T0 = 1e-9 s asked for 2e9 ticks).
-MAX_TICKS = 2_000_000
+#: Largest estimated number of control ticks. The estimate takes the lowest desired
+#: speed, so it is an upper bound; 1e7 ticks is a 100 km run at T0 = 50 ms (a long
+#: run stopped by Ctrl-C) and a log of a few GB; T0 = 1e-9 s asked for 4e11 ticks
+#: (a hang) and k = 1e300 for 4e303. An unbounded run (no distance, no duration,
+#: a closed path) is the user's explicit choice and is not refused.
+MAX_TICKS = 10_000_000
 
 #: Relative tolerance of "T0 is a whole number of the plant's internal steps".
 STEP_TOLERANCE = 1e-9
@@ -109,7 +112,7 @@ def check_sanity(scenario: Any, robot: Any, path: Any, internal_step: float | No
             + f" at T0 = {T0:g} s (at most {MAX_TICK_STEP:g} m per control tick)",
         )  # fmt: skip
     ticks = estimated_ticks(scenario, path.length, path.closed)
-    if ticks > MAX_TICKS:
+    if math.isfinite(ticks) and ticks > MAX_TICKS:
         raise ParameterError(
             f"the run would take about {ticks:.3g} control ticks (distance / lowest desired "
             f"speed {lowest_speed(scenario):.3g} m/s / T0 = {T0:g} s, or duration / T0), "
