@@ -13,10 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from .columns import RUN_ARRAYS
 from .resolve.base import Status
 
-__all__ = ["RUN_ARRAYS", "Run", "RunSummary", "summarize"]
+__all__ = ["Run", "RunSummary", "summarize"]
 
 #: Slack above which a tick counts as using it [m/s].
 SLACK_TICK_TOLERANCE = 1e-4

@@ -306,10 +306,10 @@ class WeightedQP(Resolver):
         """
         t0 = time.perf_counter()
         try:
-            x, ws, status = self._solve(J, b, v0, bounds, self.slack)
+            x, ws = self._solve(J, b, v0, bounds, self.slack)
         except NoSolutionFound as failure:
             return self._fall_back(failure, J, b, v0, bounds, t0)
-        return self._resolution(x, ws, bounds, status, t0)
+        return self._resolution(x, ws, bounds, Status.OK, t0)
 
     def _solve(
         self,
@@ -318,7 +318,8 @@ class WeightedQP(Resolver):
         v0: np.ndarray,
         bounds: Bounds | None,
         slack: bool,
-    ) -> tuple[np.ndarray, Workspace, str]:
+    ) -> tuple[np.ndarray, Workspace]:
+        """Solve once; return the solution and its workspace, or raise NoSolutionFound."""
         ws = self._workspace(J, b, v0, bounds, slack)
         if self.native:
             x, status = solve_daqp(ws, self.settings)
@@ -343,7 +344,7 @@ class WeightedQP(Resolver):
         ws.reset = not self.warm_start
         if not self.native:
             ws.x_prev = x.copy() if self.warm_start else None  # x becomes Resolution.v
-        return x, ws, status
+        return x, ws
 
     def _defect(self, x: np.ndarray, ws: Workspace) -> str | None:
         """Return why x (N,) is not usable (non-finite, task or box missed), or None.
@@ -376,7 +377,7 @@ class WeightedQP(Resolver):
         x: np.ndarray,
         ws: Workspace,
         bounds: Bounds | None,
-        status: str,
+        status: Status,
         t0: float,
     ) -> Resolution:
         n = ws.n
@@ -389,7 +390,6 @@ class WeightedQP(Resolver):
         else:
             tol = self.active_tolerance
             active = (v - bounds.lower <= tol) | (bounds.upper - v <= tol)
-        status = Status(status)
         if sigma is not None and status is Status.OK and np.abs(sigma).max() > SLACK_TOLERANCE:
             status = Status.SLACK
         return Resolution(v, active, sigma, time.perf_counter() - t0, status)
@@ -412,7 +412,7 @@ class WeightedQP(Resolver):
                 failure.status,
                 self.slack_weight,
             )
-            x, ws, _ = self._solve(J, b, v0, bounds, slack=True)
+            x, ws = self._solve(J, b, v0, bounds, slack=True)
             return self._resolution(x, ws, bounds, Status.FALLBACK_SLACK, t0)
         result = self._pinv.solve(J, b, v0, bounds)
         if not math.isfinite(np.dot(result.v, result.v)):
