@@ -24,13 +24,13 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from .checks import check_number, reject
-from .resolve import Bounds
+from .resolve import Bounds, Resolver
 
 if TYPE_CHECKING:
     from .limits import Limits
     from .nearest import GlobalSearch
     from .path import Path, PathSample
-    from .resolve import Resolution, Resolver
+    from .resolve import Resolution
     from .robot import Robot
     from .secondary import Secondary
     from .speed import SpeedLaw
@@ -206,6 +206,8 @@ class KinematicController:
         self._fill: tuple[Limits, float, TickBounds] | None = None  # limits prepared for T0
         self.lost = float(lost)
         self._global: GlobalSearch | None = None  # built on the first re-search
+        resolver.bind(self)  # the resolver hooks (mmqp.resolve.base): observe only if overridden
+        self._observe = None if type(resolver).observe is Resolver.observe else resolver.observe
 
     def _tick_bounds(
         self, q: np.ndarray, v_prev: np.ndarray | None, m: int, n: int
@@ -263,5 +265,7 @@ class KinematicController:
             v_d = min(v_d, max(self.path.length - s_d, 0.0) / self.T0)
         b = _task_reference(v_d, sample.tangent, error, self.gains, self.T0)
         v0 = self.secondary(self.robot, q, J, sample)
+        if self._observe is not None:
+            self._observe(q, s_d, sample)
         resolution = self.resolver.solve(J, b, v0, self._tick_bounds(q, v_prev, *J.shape))
         return Tick(h, J, s_d, sample, v_d, b, v0, resolution)

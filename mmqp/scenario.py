@@ -29,6 +29,7 @@ from .options import Option, convert
 from .param_sets import check_parameter_set
 from .plant.options import GROUND_MODELS
 from .resolve import DEFAULT_BACKEND, FALLBACKS, RESOLVERS
+from .resolve.mpc_options import DEFAULT_HORIZON, DEFAULT_STEPS, MAX_STEPS
 from .secondary import SECONDARIES
 from .speed import SPEED_LAWS
 from .tracking import PLANTS
@@ -75,6 +76,8 @@ class Scenario:
             ``position`` (joint ranges as rate bounds), ``acceleration``.
         slack: Give the QP a task slack (always feasible; σ is logged).
         fallback: What a QP failure does: ``raise``, ``slack`` or ``pinv``.
+        mpc_horizon: Horizon of the ``mpc`` resolver [s] (at least mpc_steps·T0).
+        mpc_steps: Steps over that horizon (1: this tick alone, eq. (11)'s QP mirror).
         plant: A registered plant (``dynamic``: rigid-body dynamics, servo
             velocity loops, skid-steer ground forces, energy meter;
             ``kinematic``: v = v_c, not metered).
@@ -177,6 +180,16 @@ class Scenario:
     fallback: str = _option(
         "raise", section="resolver", key="fallback", kind="choice", choices=FALLBACKS,
         help="what a QP failure does: raise, retry with slack, or use pinv",
+    )  # fmt: skip
+    mpc_horizon: float = _option(
+        DEFAULT_HORIZON, section="resolver", key="mpc_horizon", unit="s", low=0.0, low_open=True,
+        help="horizon of --resolver mpc: the path ahead it plans over (at least "
+        "mpc_steps·T0; docs/mpc.md)",
+    )  # fmt: skip
+    mpc_steps: int = _option(
+        DEFAULT_STEPS, section="resolver", key="mpc_steps", kind="int", low=1, high=MAX_STEPS,
+        help="steps of --resolver mpc over its horizon (the first is one tick; 1: this tick "
+        "alone)",
     )  # fmt: skip
     plant: str = _option(
         "dynamic", section="plant", key="kind", kind="choice", choices=PLANTS, help="plant",

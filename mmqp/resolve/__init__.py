@@ -49,6 +49,12 @@ RESOLVERS.register(
     doc="its weighted QP mirror, bounds as constraints",
 )
 
+RESOLVERS.register(
+    "mpc",
+    "mmqp.resolve.mpc:from_scenario",
+    doc="receding horizon over the path ahead: the platform's line within the arm's reach",
+)
+
 _LAZY = {"PseudoInverse": ".pseudoinverse", "WeightedQP": ".qp"}
 
 

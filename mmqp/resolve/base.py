@@ -11,17 +11,25 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from enum import Enum
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
 from ..errors import MmqpError, ParameterError
+
+if TYPE_CHECKING:
+    from ..limits import Limits
+    from ..path import Path, PathSample
+    from ..robot import Robot
+    from ..secondary import Secondary
+    from ..speed import SpeedLaw
 
 __all__ = [
     "DEFAULT_BACKEND",
     "FALLBACKS",
     "UNKNOWN_CODE",
     "Bounds",
+    "ControllerContext",
     "NoSolutionFound",
     "Resolution",
     "Resolver",
@@ -154,8 +162,40 @@ class Resolution(NamedTuple):
     status: str
 
 
+class ControllerContext(Protocol):
+    """What the controller that uses a resolver tells it once (:meth:`Resolver.bind`).
+
+    :class:`~mmqp.kinematic.KinematicController` is one: a resolver that plans
+    ahead (``mpc``) reads the path, the speed law, the secondary objective, the
+    gains and the period from it.
+
+    Attributes:
+        robot: The robot.
+        path: The path being followed.
+        speed_law: The desired speed along it.
+        secondary: The null-space velocity v0 (callable on robot, q, J, sample).
+        T0: Control period [s].
+        gains: (3,) error weights W_m of eq. (6).
+        limits: The bound families of each tick, or None.
+    """
+
+    robot: Robot
+    path: Path
+    speed_law: SpeedLaw
+    secondary: Secondary
+    T0: float
+    gains: np.ndarray
+    limits: Limits | None
+
+
 class Resolver(ABC):
-    """Redundancy resolution: v from J v = b, a secondary velocity v0 and bounds."""
+    """Redundancy resolution: v from J v = b, a secondary velocity v0 and bounds.
+
+    Two hooks, no-ops by default, let a resolver use more than one tick's task:
+    :meth:`bind` (once, by the controller) and :meth:`observe` (every tick, just
+    before :meth:`solve`; the controller skips the call for a resolver that does
+    not override it).
+    """
 
     #: Short name used in Runs and reports.
     name: str = "resolver"
@@ -174,6 +214,22 @@ class Resolver(ABC):
 
         Returns:
             The commanded velocity and what limited it.
+        """
+
+    def bind(self, context: ControllerContext) -> None:
+        """Learn the controller this resolver serves (called once by it; default: ignored).
+
+        Args:
+            context: The controller (robot, path, speed law, secondary, T0, gains, limits).
+        """
+
+    def observe(self, q: np.ndarray, s_d: float, sample: PathSample) -> None:
+        """See this tick's state just before :meth:`solve` (default: ignored).
+
+        Args:
+            q: (nq,) measured configuration.
+            s_d: Progress of the nearest path point [m] (unwrapped).
+            sample: The path sample at s_d.
         """
 
     def bound_buffers(self, n: int, m: int) -> Bounds | None:

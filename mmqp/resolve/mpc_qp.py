@@ -1,0 +1,257 @@
+"""The sparse QP of the ``mpc`` resolver, laid out once and updated in place in OSQP.
+
+Decision variable (N steps, n inputs, ns states, 3 task rows)::
+
+    z = [v_0 … v_{N−1} | δs_1 … δs_N | σ_1 … σ_{N−1}]
+
+    minimise   Σ_k ½ (dt_k/dt_0) [(v_k − v0_k)ᵀ W (v_k − v0_k) + ρ ‖σ_k‖²]
+    subject to δs_{k+1} − A_k δs_k − B_k v_k = −B_k v̄_k        (k = 0 … N−1, δs_0 = 0)
+               J_0 v_0 = b                                        (this tick's task, exact)
+               J̄_k v_k + E_k δs_k − σ_k = r_k                     (k = 1 … N−1)
+               lb_k ≤ v_k ≤ ub_k,   lδ_k ≤ δs_k ≤ uδ_k
+
+(:mod:`mmqp.resolve.mpc` says what E_k, r_k and the bounds are). With N = 1 it
+is the QP of eq. (11)'s mirror, ½ (v − v0)ᵀ W (v − v0) s.t. J v = b and the
+tick's box (the δs_1 rows only carry the predicted state, which no cost or
+task row reads).
+
+The constraint matrix has a fixed sparsity pattern (the pattern of A_k and B_k,
+dense task blocks, identity rows for the box), so OSQP is set up once and each
+tick only ``update``-s q, l, u and the matrix values, warm-started from the
+previous solution (OSQP's default). The dense matrix is filled block by block
+and its pattern's entries are read out in CSC order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.sparse
+
+from .mpc_model import Prediction
+
+__all__ = ["HORIZON_SETTINGS", "INFINITY", "HorizonQP", "Layout", "TaskRows"]
+
+#: What stands for an infinite bound in OSQP's data.
+INFINITY = 1e20
+
+#: OSQP's status value of a solved problem.
+OSQP_SOLVED = 1
+
+#: OSQP settings of the horizon QP (tight: the first move is held to eq. (11) in tests).
+HORIZON_SETTINGS: Mapping[str, Any] = {
+    "eps_abs": 1e-8,
+    "eps_rel": 1e-8,
+    "polishing": True,
+    "polish_refine_iter": 10,
+    "max_iter": 20000,
+    "adaptive_rho_interval": 25,
+    "verbose": False,
+}
+
+
+class Layout(NamedTuple):
+    """Where each block lives in z and in the constraint rows.
+
+    Attributes:
+        N: Steps.
+        n: Inputs per step.
+        ns: States per step.
+        size: Length of z.
+        rows: Number of constraint rows.
+    """
+
+    N: int
+    n: int
+    ns: int
+    size: int
+    rows: int
+
+    def v(self, k: int) -> slice:
+        """Columns of v_k."""
+        return slice(k * self.n, (k + 1) * self.n)
+
+    def ds(self, k: int) -> slice:
+        """Columns of δs_k (k = 1 … N)."""
+        start = self.N * self.n + (k - 1) * self.ns
+        return slice(start, start + self.ns)
+
+    def sigma(self, k: int) -> slice:
+        """Columns of σ_k (k = 1 … N − 1)."""
+        start = self.N * (self.n + self.ns) + (k - 1) * 3
+        return slice(start, start + 3)
+
+    def dynamics(self, k: int) -> slice:
+        """Rows of the step k → k + 1."""
+        return slice(k * self.ns, (k + 1) * self.ns)
+
+    def task(self, k: int) -> slice:
+        """Rows of the task at step k."""
+        start = self.N * self.ns + 3 * k
+        return slice(start, start + 3)
+
+    @property
+    def box(self) -> slice:
+        """The identity rows of the bounds on z."""
+        start = self.N * (self.ns + 3)
+        return slice(start, start + self.size)
+
+    @classmethod
+    def of(cls, N: int, n: int, ns: int) -> Layout:
+        """The layout of N steps of n inputs and ns states."""
+        size = N * (n + ns) + 3 * (N - 1)
+        return cls(N, n, ns, size, N * (ns + 3) + size)
+
+
+class TaskRows(NamedTuple):
+    """The task rows and bounds of one tick (what is not in the :class:`Prediction`).
+
+    Attributes:
+        E: (N, 3, ns) E_k (row 0 unused).
+        r: (N, 3) r_k; r_0 = b [m/s].
+        v0: (N, n) secondary velocity at each step.
+        lower: (N, n) lower bounds on v_k.
+        upper: (N, n) upper bounds on v_k.
+        ds_lower: (N, ns) lower bounds on δs_{k+1}.
+        ds_upper: (N, ns) upper bounds on δs_{k+1}.
+    """
+
+    E: np.ndarray
+    r: np.ndarray
+    v0: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    ds_lower: np.ndarray
+    ds_upper: np.ndarray
+
+
+def _pattern(lay: Layout) -> np.ndarray:
+    """The structural non-zeros (rows, size) of the constraint matrix, as a bool mask."""
+    mask = np.zeros((lay.rows, lay.size), dtype=bool)
+    ns, n = lay.ns, lay.n
+    a_mask = np.eye(ns, dtype=bool)
+    a_mask[0, 2] = a_mask[1, 2] = True
+    b_mask = np.zeros((ns, n), dtype=bool)
+    b_mask[:2, :2] = True
+    b_mask[2, 1] = True
+    b_mask[3:, 2:] = np.eye(n - 2, dtype=bool)
+    for k in range(lay.N):
+        rows = lay.dynamics(k)
+        mask[rows, lay.ds(k + 1)] |= np.eye(ns, dtype=bool)
+        if k > 0:
+            mask[rows, lay.ds(k)] |= a_mask
+        mask[rows, lay.v(k)] |= b_mask
+        mask[lay.task(k), lay.v(k)] = True
+        if k > 0:
+            mask[lay.task(k), lay.ds(k)] = True
+            mask[lay.task(k), lay.sigma(k)] = np.eye(3, dtype=bool)
+    mask[lay.box, :] = np.eye(lay.size, dtype=bool)
+    return mask
+
+
+class HorizonQP:
+    """The horizon QP of N steps, with its OSQP solver set up on the first solve.
+
+    Args:
+        weights: (n,) diagonal of W (> 0).
+        dts: (N,) step lengths [s].
+        ns: States per step.
+        slack_weight: ρ of the later steps' task slack.
+        settings: OSQP settings, merged over :data:`HORIZON_SETTINGS`.
+    """
+
+    def __init__(
+        self,
+        weights: np.ndarray,
+        dts: np.ndarray,
+        ns: int,
+        slack_weight: float,
+        settings: Mapping[str, Any] | None = None,
+    ) -> None:
+        n, N = weights.size, dts.size
+        self.layout = lay = Layout.of(N, n, ns)
+        self.settings = {**HORIZON_SETTINGS, **(dict(settings) if settings else {})}
+        pattern = scipy.sparse.csc_matrix(_pattern(lay).astype(float))
+        self._rows = pattern.indices
+        self._cols = np.repeat(np.arange(lay.size), np.diff(pattern.indptr))
+        self._pattern = pattern
+        self._dense = np.zeros((lay.rows, lay.size))
+        for k in range(N):  # the constant blocks: I on δs_{k+1}, −I on σ_k, the box
+            self._dense[lay.dynamics(k), lay.ds(k + 1)] = np.eye(ns)
+            if k > 0:
+                self._dense[lay.task(k), lay.sigma(k)] = -np.eye(3)
+        self._dense[lay.box, :] = np.eye(lay.size)
+        scale = dts / dts[0]
+        diag = np.zeros(lay.size)
+        for k in range(N):
+            diag[lay.v(k)] = scale[k] * weights
+            if k > 0:
+                diag[lay.sigma(k)] = scale[k] * slack_weight
+        self._w = [scale[k] * weights for k in range(N)]
+        nz = np.flatnonzero(diag)
+        self._P = scipy.sparse.csc_matrix((diag[nz], (nz, nz)), shape=(lay.size, lay.size))
+        self._q = np.zeros(lay.size)
+        self._l, self._u = np.empty(lay.rows), np.empty(lay.rows)
+        self._solver: Any = None
+        self.iterations = 0
+
+    def fill(self, pred: Prediction, J0: np.ndarray, task: TaskRows) -> None:
+        """Write one tick's data into the dense matrix, q, l and u."""
+        lay, M, lo, up = self.layout, self._dense, self._l, self._u
+        for k in range(lay.N):
+            rows = lay.dynamics(k)
+            if k > 0:
+                M[rows, lay.ds(k)] = -pred.A[k]
+            M[rows, lay.v(k)] = -pred.B[k]
+            rhs = -pred.B[k] @ pred.inputs[k]
+            lo[rows] = rhs
+            up[rows] = rhs
+            trow = lay.task(k)
+            M[trow, lay.v(k)] = J0 if k == 0 else pred.J[k]
+            if k > 0:
+                M[trow, lay.ds(k)] = task.E[k]
+            lo[trow] = task.r[k]
+            up[trow] = task.r[k]
+            self._q[lay.v(k)] = -self._w[k] * task.v0[k]
+        box = lay.box.start
+        N, n, ns = lay.N, lay.n, lay.ns
+        lo[box : box + N * n] = task.lower.ravel()
+        up[box : box + N * n] = task.upper.ravel()
+        lo[box + N * n : box + N * (n + ns)] = task.ds_lower.ravel()
+        up[box + N * n : box + N * (n + ns)] = task.ds_upper.ravel()
+        lo[box + N * (n + ns) :] = -INFINITY
+        up[box + N * (n + ns) :] = INFINITY
+        np.clip(lo, -INFINITY, INFINITY, out=lo)
+        np.clip(up, -INFINITY, INFINITY, out=up)
+
+    def solve(self) -> tuple[np.ndarray | None, str]:
+        """Solve the filled problem: ``(z, "ok")`` or ``(None, OSQP's status)``."""
+        values = self._dense[self._rows, self._cols]
+        if self._solver is None:
+            import osqp
+
+            self._pattern.data[:] = values
+            self._solver = osqp.OSQP()
+            self._solver.setup(
+                P=self._P, q=self._q, A=self._pattern, l=self._l, u=self._u, **self.settings
+            )
+        else:
+            self._solver.update(q=self._q, l=self._l, u=self._u, Ax=values)
+        result = self._solver.solve(raise_error=False)
+        self.iterations = int(result.info.iter)
+        if result.info.status_val != OSQP_SOLVED or not np.all(np.isfinite(result.x)):
+            return None, f"osqp: {result.info.status}"
+        return np.array(result.x, dtype=float), "ok"
+
+    def reset(self) -> None:
+        """Forget the solver (set up again on the next solve: no warm start from a failure)."""
+        self._solver = None
+
+    def matrices(self) -> dict[str, Any]:
+        """Return the current problem (P, q, A, l, u) as copies, for a failure report."""
+        A = self._pattern.copy()
+        A.data[:] = self._dense[self._rows, self._cols]
+        return {"P": self._P.copy(), "q": self._q.copy(), "A": A, "l": self._l.copy(),
+                "u": self._u.copy()}  # fmt: skip
