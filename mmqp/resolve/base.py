@@ -222,6 +222,7 @@ class Resolver(ABC):
         Args:
             context: The controller (robot, path, speed law, secondary, T0, gains, limits).
         """
+        return None
 
     def observe(self, q: np.ndarray, s_d: float, sample: PathSample) -> None:
         """See this tick's state just before :meth:`solve` (default: ignored).
@@ -231,6 +232,7 @@ class Resolver(ABC):
             s_d: Progress of the nearest path point [m] (unwrapped).
             sample: The path sample at s_d.
         """
+        return None
 
     def bound_buffers(self, n: int, m: int) -> Bounds | None:
         """Return arrays this resolver reads its bounds from, to be filled in place, or None.

@@ -35,7 +35,7 @@ import numpy as np
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["ARM_STEP", "Prediction", "config_of", "predict", "state_of", "step_jacobians", "step"]
+__all__ = ["ARM_STEP", "Prediction", "config_of", "predict", "state_of", "step", "step_jacobians"]
 
 #: Forward-difference step of D's arm columns [rad].
 ARM_STEP = 1e-7
