@@ -14,6 +14,8 @@ Sections (each can be chosen with ``sections``):
   (:mod:`mmqp.benchmarks.pink_baseline`);
 * ``throughput``: the kinematic and dynamic simulation of experiment 1
   (:mod:`mmqp.benchmarks.throughput`);
+* ``mpc``: the ``mpc`` resolver's whole controller tick along paths, p50/p99
+  against T0 (:mod:`mmqp.benchmarks.mpc`);
 * ``compare``: the whole default ``mmqp compare`` (not in ``--quick``);
 * ``rss``: peak resident memory of 1 km and 10 km kinematic runs and of a
   1e6-point path, each in a fresh process (:mod:`mmqp.benchmarks.rss`; not in
@@ -54,7 +56,7 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 #: Sections, in the order they run.
-SECTIONS = ("stages", "memory", "backends", "pink", "throughput", "compare", "rss")
+SECTIONS = ("stages", "memory", "backends", "pink", "throughput", "mpc", "compare", "rss")
 
 #: Robots measured.
 ROBOTS = ("paper", "tiago")
@@ -115,7 +117,7 @@ class BenchSettings:
 
 #: The ``--quick`` settings: a smoke test of seconds (no comparison matrix).
 QUICK = BenchSettings(
-    sections=("stages", "memory", "backends", "pink", "throughput"),
+    sections=("stages", "memory", "backends", "pink", "throughput", "mpc"),
     states=600,
     run_distance=5.0,
     backend_problems=20,
@@ -217,6 +219,8 @@ def _measure(settings: BenchSettings, report: dict, tell: Callable[[str], None])
             "met": bool(rtf >= TARGET_DYNAMIC_REAL_TIME),
         }
         report["throughput"] = throughput
+    if "mpc" in sections:  # the mpc resolver's real time (benchmarks/mpc.py)
+        report["mpc"] = _section_mpc(settings, tell)
     if "compare" in sections:
         tell("compare: the default matrix" + (" (--quick)" if settings.compare_quick else ""))
         report["compare"] = measure_compare(quick=settings.compare_quick)
@@ -226,6 +230,13 @@ def _measure(settings: BenchSettings, report: dict, tell: Callable[[str], None])
         runs = ", ".join(f"{d:g} m" for d in settings.rss_distances)
         tell(f"rss: kinematic runs of {runs}, a {PATH_POINTS:.0e}-point path")
         report["rss"] = measure_rss(settings.rss_distances)
+
+
+def _section_mpc(settings: BenchSettings, tell: Callable[[str], None]) -> dict:
+    from .mpc import MPC_PATHS, measure_mpc
+
+    tell(f"mpc: controller tick along {', '.join(MPC_PATHS)}, {settings.sim_distance:g} m")
+    return measure_mpc(settings.sim_distance)
 
 
 def incorrect_backends(report: dict) -> list[str]:

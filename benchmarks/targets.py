@@ -78,11 +78,17 @@ def _compare_wall(report: dict) -> float | None:
     return None if cmp is None or cmp["quick"] else float(cmp["wall_s"])
 
 
+def _mpc_p99(report: dict) -> float | None:
+    mpc = report.get("mpc")
+    return None if mpc is None else float(mpc["worst_p99_ms"])
+
+
 #: The targets, in the order they are printed.
 TARGETS: tuple[Target, ...] = (
     Target("dynamic simulation, experiment 1", ">=", 200.0, 15, run_value=_dynamic_real_time,
            unit="× real time"),
     Target("mmqp compare, default matrix", "<=", 12.0, 15, run_value=_compare_wall, unit="s"),
+    Target("mpc controller tick p99 (T0 = 50 ms)", "<=", 50.0, 12, run_value=_mpc_p99, unit="ms"),
     Target("control_tick_pinv / eq11_limits_tick", "<=", 1.25, 15,
            _stage_ratio("control_tick_pinv", "eq11_limits_tick")),
     Target("control_tick_qp / qp_tick", "<=", 1.25, 15, _stage_ratio("control_tick_qp", "qp_tick")),

@@ -169,3 +169,14 @@ def test_bad_values_in_python():
     assert step_lengths(1.0, 1, 0.05).tolist() == [0.05]
     with pytest.raises(ParameterError, match="needs its controller"):
         RecedingHorizon().solve(np.eye(3, 8), np.zeros(3), np.zeros(8))
+
+
+def test_bench_section_times_every_tick():
+    from mmqp.benchmarks.mpc import measure_mpc
+    from mmqp.benchmarks.targets import evaluate_targets
+
+    report = {"mpc": measure_mpc(0.4, paths=("ellipse",))}
+    row = report["mpc"]["paths"]["ellipse"]
+    assert row["ticks"] >= 10 and 0 < row["median_us"] <= row["p99_us"] <= row["max_us"]
+    target = [r for r in evaluate_targets(report) if r["name"].startswith("mpc")]
+    assert len(target) == 1 and target[0]["value"] == report["mpc"]["worst_p99_ms"]
