@@ -17,6 +17,7 @@ from mmqp.scenario import Scenario
 from mmqp.secondary import SECONDARIES
 from mmqp.sim import simulate
 from mmqp.speed import make_speed_law
+from mmqp.weights import weights
 
 #: How far the MPC's first move may be from eq. (11) (OSQP polished, eps 1e-8).
 SOLVER_TOLERANCE = 1e-6
@@ -55,6 +56,21 @@ def test_one_tick_horizon_with_identity_weights_is_eq_11(robot):
         expected = pinv.solve(tick.J, tick.b, v0).v
         assert np.abs(v - expected).max() < SOLVER_TOLERANCE
         assert np.abs(tick.J @ v - tick.b).max() < SOLVER_TOLERANCE
+
+
+def test_one_tick_horizon_with_energy_weights_is_the_weighted_mirror(paper):
+    """N = 1, W = diag(w): the first move is the weighted pseudo-inverse (the qp mirror's answer)."""
+    w = weights("energy", paper, paper.actuators())
+    mpc = RecedingHorizon(weights=w, horizon=0.05, steps=1)
+    ctrl = _controller(paper, mpc)
+    rng = np.random.default_rng(23)
+    for q in _states(paper, 4, seed=8):
+        tick = ctrl.step(q, 0.0)
+        v0 = rng.normal(0.0, 0.3, paper.n)
+        mpc.observe(q, tick.s_d, tick.sample)
+        v = mpc.solve(tick.J, tick.b, v0).v
+        expected = PseudoInverse(weights=w, saturate=False).solve(tick.J, tick.b, v0).v
+        assert np.abs(v - expected).max() < SOLVER_TOLERANCE
 
 
 def test_prediction_is_the_linearisation_of_the_real_kinematics(paper):
@@ -180,3 +196,15 @@ def test_bench_section_times_every_tick():
     assert row["ticks"] >= 10 and 0 < row["median_us"] <= row["p99_us"] <= row["max_us"]
     target = [r for r in evaluate_targets(report) if r["name"].startswith("mpc")]
     assert len(target) == 1 and target[0]["value"] == report["mpc"]["worst_p99_ms"]
+
+
+@pytest.mark.slow
+def test_energy_weighted_plan_does_not_chatter():
+    """The proximal term: first moves change tick to tick no more than the per-tick QP's (×2)."""
+    base = Scenario(path="flower", speed_law="constant", weights="energy", plant="kinematic",
+                    distance=3.0, limits=("velocity", "position"))  # fmt: skip
+    change = {}
+    for resolver in ("qp", "mpc"):
+        run = simulate(base.replace(resolver=resolver))
+        change[resolver] = np.abs(np.diff(run["v_c"], axis=0)).mean(axis=0)
+    assert np.all(change["mpc"] <= 2 * change["qp"] + 1e-3)

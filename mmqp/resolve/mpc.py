@@ -9,9 +9,11 @@ with the end-effector task as a constraint at every step:
 * step 0: this tick's J v_0 = b exactly (eq. 7, what ``qp`` solves), within
   this tick's bounds;
 * step k ≥ 1: eq. (7) at the predicted state, J(s_k) v_k = v_d,k t̂_k +
-  W(h̃_k) (p_k − h(s_k)) / T0, linearised around the nominal rollout
+  g_k (p_k − h(s_k)), linearised around the nominal rollout
   (:mod:`mmqp.resolve.mpc_model`) into J̄_k v_k + E_k δs_k = r_k with
-  E_k = D_k + diag(W(h̃_k)/T0) H_k and r_k = v_d,k t̂_k + W(h̃_k)(p_k − h̄_k)/T0,
+  E_k = D_k + diag(g_k) H_k and r_k = v_d,k t̂_k + g_k (p_k − h̄_k). The gain
+  g_k = (1 − (1 − W(h̃_k))^(dt_k/T0)) / dt_k is eq. (19)'s error decay per tick,
+  (1 − W), compounded over a step of dt_k (W(h̃_k)/T0 when dt_k = T0);
   given a slack σ_k of weight ρ (the linearisation may make a later step
   infeasible where the real robot is not);
 * p_k, t̂_k and v_d,k are the path's point, tangent and the speed law's speed at
@@ -19,6 +21,11 @@ with the end-effector task as a constraint at every step:
   is the speed law's, the plan chooses how the platform and the arm share it
   (the platform's line through curves within the arm's reach);
 * v0_k is the secondary objective at the nominal state s̄_k;
+* with N > 1 each step is also pulled towards its nominal input,
+  ½ μ (v_k − v̄_k)ᵀ W (v_k − v̄_k) (μ = :data:`MPC_PROXIMAL_WEIGHT`): the trust
+  region of a real-time iteration, which keeps one tick's plan from exploiting
+  a linearisation the next tick no longer agrees with (without it the energy
+  weighting's first moves chatter);
 * bounds over the horizon: the velocity limits on every v_k (k ≥ 1) and the
   arm's joint ranges on every predicted δs_k (where the bound families are on);
   the acceleration family only on v_0.
@@ -64,6 +71,7 @@ __all__ = [
     "DEFAULT_HORIZON",
     "DEFAULT_STEPS",
     "MAX_STEPS",
+    "MPC_PROXIMAL_WEIGHT",
     "MPC_SLACK_WEIGHT",
     "RecedingHorizon",
     "from_scenario",
@@ -74,6 +82,13 @@ logger = logging.getLogger(__name__)
 
 #: Weight ρ of the later steps' task slack, relative to W.
 MPC_SLACK_WEIGHT = 1e6
+
+#: Weight μ of ½ μ (v_k − v̄_k)ᵀ W (v_k − v̄_k), the pull of each step towards the shifted
+#: previous plan (N > 1; module docstring). Chosen by the chatter it removes, not by energy:
+#: without it, the energy weighting's first moves alternate tick to tick on the flower (a
+#: wrist joint's mean |Δv| 1.06 rad/s against 0.04 for the per-tick QP); of 0.1, 1 and 10
+#: only 10 brought every joint below the per-tick QP's (0.026 rad/s).
+MPC_PROXIMAL_WEIGHT = 10.0
 
 #: A component within this distance of a bound is reported active [m/s or rad/s].
 ACTIVE_TOLERANCE = 1e-7
@@ -111,6 +126,7 @@ class RecedingHorizon(Resolver):
             saturated pseudo-inverse for that tick.
         slack_weight: ρ of the later steps' task slack (> 0).
         settings: OSQP settings over :data:`~mmqp.resolve.mpc_qp.HORIZON_SETTINGS`.
+        proximal_weight: μ ≥ 0 (default :data:`MPC_PROXIMAL_WEIGHT`; used when N > 1).
     """
 
     name = "mpc"
@@ -124,6 +140,7 @@ class RecedingHorizon(Resolver):
         fallback: str = "raise",
         slack_weight: float = MPC_SLACK_WEIGHT,
         settings: dict | None = None,
+        proximal_weight: float = MPC_PROXIMAL_WEIGHT,
     ) -> None:
         if weights is not None:
             weights = np.array(weights, dtype=float)
@@ -137,6 +154,7 @@ class RecedingHorizon(Resolver):
         self.fallback = fallback
         self.slack_weight = check_number("slack_weight", slack_weight, 0.0, low_open=True)
         self.settings = settings
+        self.proximal_weight = check_number("proximal_weight", proximal_weight, 0.0)
         self._pinv = PseudoInverse(weights=weights)
         self._context: ControllerContext | None = None
         self._qp: HorizonQP | None = None
@@ -160,7 +178,9 @@ class RecedingHorizon(Resolver):
                 f"the mpc weights have {w.size} entries; robot {robot.spec.name!r} needs n = "
                 f"{robot.n}"
             )
-        self._qp = HorizonQP(w, self.dts, 3 + robot.arm_dofs, self.slack_weight, self.settings)
+        self._qp = HorizonQP(
+            w, self.dts, 3 + robot.arm_dofs, self.slack_weight, self.settings, self.proximal_weight
+        )
         starts = np.concatenate(([0.0], np.cumsum(self.dts)[:-1]))
         later = np.searchsorted(starts, starts + context.T0 + 1e-12, side="right") - 1
         self._shift = np.minimum(later, self.steps - 1)  # old step read at each new step
@@ -249,7 +269,8 @@ class RecedingHorizon(Resolver):
             sample = path.sample(progress)
             v_d = self._speed(progress, sample, path, law, T0)
             err = sample.point - pred.h[k]
-            gain = ctx.gains / (1.0 + np.abs(err)) / T0
+            dt = self.dts[k]  # eq. (19)'s decay (1 − W)^(dt/T0) over a step of dt, as a rate
+            gain = (1.0 - (1.0 - ctx.gains / (1.0 + np.abs(err))) ** (dt / T0)) / dt
             E[k] = pred.D[k] + gain[:, None] * pred.H[k]
             r[k] = v_d * sample.tangent + gain * err
             v0s[k] = ctx.secondary(robot, pred.configs[k], pred.J[k], sample)

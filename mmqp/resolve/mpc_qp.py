@@ -4,14 +4,16 @@ Decision variable (N steps, n inputs, ns states, 3 task rows)::
 
     z = [v_0 … v_{N−1} | δs_1 … δs_N | σ_1 … σ_{N−1}]
 
-    minimise   Σ_k ½ (dt_k/dt_0) [(v_k − v0_k)ᵀ W (v_k − v0_k) + ρ ‖σ_k‖²]
+    minimise   Σ_k ½ (dt_k/dt_0) [(v_k − v0_k)ᵀ W (v_k − v0_k) + μ (v_k − v̄_k)ᵀ W (v_k − v̄_k)
+                                  + ρ ‖σ_k‖²]
     subject to δs_{k+1} − A_k δs_k − B_k v_k = −B_k v̄_k        (k = 0 … N−1, δs_0 = 0)
                J_0 v_0 = b                                        (this tick's task, exact)
                J̄_k v_k + E_k δs_k − σ_k = r_k                     (k = 1 … N−1)
                lb_k ≤ v_k ≤ ub_k,   lδ_k ≤ δs_k ≤ uδ_k
 
-(:mod:`mmqp.resolve.mpc` says what E_k, r_k and the bounds are). With N = 1 it
-is the QP of eq. (11)'s mirror, ½ (v − v0)ᵀ W (v − v0) s.t. J v = b and the
+(:mod:`mmqp.resolve.mpc` says what E_k, r_k, the nominal inputs v̄_k, the
+proximal weight μ and the bounds are). With N = 1 (μ is then 0) it is the QP of
+eq. (11)'s mirror, ½ (v − v0)ᵀ W (v − v0) s.t. J v = b and the
 tick's box (the δs_1 rows only carry the predicted state, which no cost or
 task row reads).
 
@@ -163,6 +165,7 @@ class HorizonQP:
         ns: States per step.
         slack_weight: ρ of the later steps' task slack.
         settings: OSQP settings, merged over :data:`HORIZON_SETTINGS`.
+        proximal_weight: μ ≥ 0 of the pull towards the nominal inputs (N > 1 only).
     """
 
     def __init__(
@@ -172,6 +175,7 @@ class HorizonQP:
         ns: int,
         slack_weight: float,
         settings: Mapping[str, Any] | None = None,
+        proximal_weight: float = 0.0,
     ) -> None:
         n, N = weights.size, dts.size
         self.layout = lay = Layout.of(N, n, ns)
@@ -187,12 +191,14 @@ class HorizonQP:
                 self._dense[lay.task(k), lay.sigma(k)] = -np.eye(3)
         self._dense[lay.box, :] = np.eye(lay.size)
         scale = dts / dts[0]
+        prox = proximal_weight if N > 1 else 0.0  # one step: eq. (11)'s QP mirror, exactly
         diag = np.zeros(lay.size)
         for k in range(N):
-            diag[lay.v(k)] = scale[k] * weights
+            diag[lay.v(k)] = scale[k] * (1.0 + prox) * weights
             if k > 0:
                 diag[lay.sigma(k)] = scale[k] * slack_weight
         self._w = [scale[k] * weights for k in range(N)]
+        self._w_prox = [prox * w for w in self._w]
         nz = np.flatnonzero(diag)
         self._P = scipy.sparse.csc_matrix((diag[nz], (nz, nz)), shape=(lay.size, lay.size))
         self._q = np.zeros(lay.size)
@@ -217,7 +223,7 @@ class HorizonQP:
                 M[trow, lay.ds(k)] = task.E[k]
             lo[trow] = task.r[k]
             up[trow] = task.r[k]
-            self._q[lay.v(k)] = -self._w[k] * task.v0[k]
+            self._q[lay.v(k)] = -self._w[k] * task.v0[k] - self._w_prox[k] * pred.inputs[k]
         box = lay.box.start
         N, n, ns = lay.N, lay.n, lay.ns
         lo[box : box + N * n] = task.lower.ravel()
