@@ -59,7 +59,7 @@ def test_one_tick_horizon_with_identity_weights_is_eq_11(robot):
 
 
 def test_one_tick_horizon_with_energy_weights_is_the_weighted_mirror(paper):
-    """N = 1, W = diag(w): the first move is the weighted pseudo-inverse (the qp mirror's answer)."""
+    """N = 1, W = diag(w): the first move is the weighted pseudo-inverse (the qp mirror)."""
     w = weights("energy", paper, paper.actuators())
     mpc = RecedingHorizon(weights=w, horizon=0.05, steps=1)
     ctrl = _controller(paper, mpc)
