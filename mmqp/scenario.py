@@ -66,7 +66,8 @@ class Scenario:
         T0: Control period [s].
         gains: Error weights W_m (x, y, z), each in (0, 1).
         resolver: A registered resolver (``pinv``: eq. 11, saturated into the
-            bounds; ``qp``: its weighted QP mirror, bounds as constraints).
+            bounds; ``qp``: its weighted QP mirror, bounds as constraints;
+            ``mpc``: a receding horizon over the path ahead).
         solver: QP backend (any installed qpsolvers backend) for ``qp``.
         weights: ``identity`` (W = I), ``platform`` (platform motion
             ``platform_weight`` times costlier) or ``energy`` (W from the
