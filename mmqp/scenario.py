@@ -29,7 +29,7 @@ from .options import Option, convert
 from .param_sets import check_parameter_set
 from .plant.options import GROUND_MODELS
 from .resolve import DEFAULT_BACKEND, FALLBACKS, RESOLVERS
-from .resolve.mpc_options import DEFAULT_HORIZON, DEFAULT_STEPS, MAX_STEPS
+from .resolve.mpc_options import DEFAULT_HORIZON, DEFAULT_PROXIMAL, DEFAULT_STEPS, MAX_STEPS
 from .secondary import SECONDARIES
 from .speed import SPEED_LAWS
 from .tracking import PLANTS
@@ -79,6 +79,8 @@ class Scenario:
         fallback: What a QP failure does: ``raise``, ``slack`` or ``pinv``.
         mpc_horizon: Horizon of the ``mpc`` resolver [s] (at least mpc_steps·T0).
         mpc_steps: Steps over that horizon (1: this tick alone, eq. (11)'s QP mirror).
+        mpc_proximal: Weight μ ≥ 0 of the pull of each planned step towards the
+            shifted previous plan (with more than one step; 0: none).
         plant: A registered plant (``dynamic``: rigid-body dynamics, servo
             velocity loops, skid-steer ground forces, energy meter;
             ``kinematic``: v = v_c, not metered).
@@ -191,6 +193,11 @@ class Scenario:
         DEFAULT_STEPS, section="resolver", key="mpc_steps", kind="int", low=1, high=MAX_STEPS,
         help="steps of --resolver mpc over its horizon (the first is one tick; 1: this tick "
         "alone)",
+    )  # fmt: skip
+    mpc_proximal: float = _option(
+        DEFAULT_PROXIMAL, section="resolver", key="mpc_proximal", low=0.0,
+        help="weight of the pull of --resolver mpc's plan towards its previous one, against "
+        "chatter (0: none)",
     )  # fmt: skip
     plant: str = _option(
         "dynamic", section="plant", key="kind", kind="choice", choices=PLANTS, help="plant",

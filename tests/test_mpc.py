@@ -167,6 +167,7 @@ def test_mpc_run_from_the_command_line(tmp_path, capsys):
         (["--mpc-steps", "41"], "mpc_steps"),
         (["--mpc-horizon", "-1"], "mpc_horizon"),
         (["--mpc-horizon", "0.2", "--mpc-steps", "10"], "mpc_horizon"),
+        (["--mpc-proximal", "-0.5"], "mpc_proximal"),
     ],
 )
 def test_bad_mpc_options_give_one_line(flags, word, tmp_path, capsys):

@@ -22,7 +22,7 @@ with the end-effector task as a constraint at every step:
   (the platform's line through curves within the arm's reach);
 * v0_k is the secondary objective at the nominal state s̄_k;
 * with N > 1 each step is also pulled towards its nominal input,
-  ½ μ (v_k − v̄_k)ᵀ W (v_k − v̄_k) (μ = :data:`MPC_PROXIMAL_WEIGHT`): the trust
+  ½ μ (v_k − v̄_k)ᵀ W (v_k − v̄_k) (μ: the scenario's ``mpc_proximal``, default 10): the trust
   region of a real-time iteration, which keeps one tick's plan from exploiting
   a linearisation the next tick no longer agrees with (without it the energy
   weighting's first moves chatter);
@@ -56,7 +56,7 @@ from ..checks import check_choice, check_integer, check_number, reject
 from ..errors import ParameterError
 from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver, Status
 from .mpc_model import Prediction, predict
-from .mpc_options import DEFAULT_HORIZON, DEFAULT_STEPS, MAX_STEPS
+from .mpc_options import DEFAULT_HORIZON, DEFAULT_PROXIMAL, DEFAULT_STEPS, MAX_STEPS
 from .mpc_qp import INFINITY, HorizonQP, TaskRows
 from .pseudoinverse import PseudoInverse
 
@@ -71,7 +71,6 @@ __all__ = [
     "DEFAULT_HORIZON",
     "DEFAULT_STEPS",
     "MAX_STEPS",
-    "MPC_PROXIMAL_WEIGHT",
     "MPC_SLACK_WEIGHT",
     "RecedingHorizon",
     "from_scenario",
@@ -83,12 +82,6 @@ logger = logging.getLogger(__name__)
 #: Weight ρ of the later steps' task slack, relative to W.
 MPC_SLACK_WEIGHT = 1e6
 
-#: Weight μ of ½ μ (v_k − v̄_k)ᵀ W (v_k − v̄_k), the pull of each step towards the shifted
-#: previous plan (N > 1; module docstring). Chosen by the chatter it removes, not by energy:
-#: without it, the energy weighting's first moves alternate tick to tick on the flower (a
-#: wrist joint's mean |Δv| 1.06 rad/s against 0.04 for the per-tick QP); of 0.1, 1 and 10
-#: only 10 brought every joint below the per-tick QP's (0.026 rad/s).
-MPC_PROXIMAL_WEIGHT = 10.0
 
 #: A component within this distance of a bound is reported active [m/s or rad/s].
 ACTIVE_TOLERANCE = 1e-7
@@ -126,7 +119,8 @@ class RecedingHorizon(Resolver):
             saturated pseudo-inverse for that tick.
         slack_weight: ρ of the later steps' task slack (> 0).
         settings: OSQP settings over :data:`~mmqp.resolve.mpc_qp.HORIZON_SETTINGS`.
-        proximal_weight: μ ≥ 0 (default :data:`MPC_PROXIMAL_WEIGHT`; used when N > 1).
+        proximal_weight: μ ≥ 0, used when N > 1 (default
+            :data:`~mmqp.resolve.mpc_options.DEFAULT_PROXIMAL`).
     """
 
     name = "mpc"
@@ -140,7 +134,7 @@ class RecedingHorizon(Resolver):
         fallback: str = "raise",
         slack_weight: float = MPC_SLACK_WEIGHT,
         settings: dict | None = None,
-        proximal_weight: float = MPC_PROXIMAL_WEIGHT,
+        proximal_weight: float = DEFAULT_PROXIMAL,
     ) -> None:
         if weights is not None:
             weights = np.array(weights, dtype=float)
@@ -333,7 +327,7 @@ class RecedingHorizon(Resolver):
 
 
 def from_scenario(scenario: Scenario, robot: Robot) -> RecedingHorizon:
-    """The ``mpc`` resolver with the scenario's weighting, horizon, steps and fallback.
+    """The ``mpc`` resolver with the scenario's weighting, horizon, steps, μ and fallback.
 
     Raises:
         ParameterError: The horizon is shorter than mpc_steps·T0.
@@ -346,4 +340,5 @@ def from_scenario(scenario: Scenario, robot: Robot) -> RecedingHorizon:
         horizon=scenario.mpc_horizon,
         steps=scenario.mpc_steps,
         fallback=scenario.fallback,
+        proximal_weight=scenario.mpc_proximal,
     )

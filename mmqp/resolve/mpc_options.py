@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["DEFAULT_HORIZON", "DEFAULT_STEPS", "MAX_STEPS"]
+__all__ = ["DEFAULT_HORIZON", "DEFAULT_PROXIMAL", "DEFAULT_STEPS", "MAX_STEPS"]
 
 #: Default horizon of the ``mpc`` resolver [s].
 DEFAULT_HORIZON = 1.5
@@ -12,3 +12,10 @@ DEFAULT_STEPS = 10
 
 #: Most steps accepted (the QP grows with N; see docs/mpc.md for the tick time).
 MAX_STEPS = 40
+
+#: Default weight μ of the pull of each step towards the shifted previous plan (N > 1).
+#: Chosen by the chatter it removes, not by energy: without it the energy weighting's
+#: first moves alternate tick to tick on the flower (a wrist joint's mean |Δv| 1.06 rad/s
+#: against 0.04 for the per-tick QP); of 0.1, 1 and 10 only 10 brought every joint below
+#: the per-tick QP's (0.026 rad/s). docs/mpc.md gives what it costs with W = I.
+DEFAULT_PROXIMAL = 10.0
