@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -158,6 +160,18 @@ def test_mpc_run_from_the_command_line(tmp_path, capsys):
     code = main(["run", "--resolver", "mpc", "--plant", "kinematic", "--distance", "1",
                  "--mpc-horizon", "1", "--mpc-steps", "4", "--out", str(out)])  # fmt: skip
     assert code == 0, capsys.readouterr().err
+
+
+def test_mpc_from_a_scenario_file(tmp_path, capsys):
+    config = tmp_path / "mpc.toml"
+    config.write_text(
+        '[run]\ndistance = 0.5\n[plant]\nkind = "kinematic"\n'
+        '[resolver]\nkind = "mpc"\nmpc_horizon = 1.0\nmpc_steps = 4\nmpc_proximal = 0.0\n'
+    )
+    code = main(["run", "--config", str(config), "--out", str(tmp_path / "run")])
+    assert code == 0, capsys.readouterr().err
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["scenario"]["mpc_steps"] == 4 and summary["scenario"]["mpc_proximal"] == 0.0
 
 
 @pytest.mark.parametrize(
