@@ -34,7 +34,20 @@ from .speed import SPEED_LAWS
 from .tracking import PLANTS
 from .weights import DEFAULT_PLATFORM_WEIGHT, WEIGHTING_NAMES
 
-__all__ = ["DEFAULT_LIMITS", "LIMIT_FAMILIES", "OPTIONS", "Scenario"]
+__all__ = [
+    "DEFAULT_LIMITS",
+    "LIMIT_FAMILIES",
+    "ONLINE_PRIORS",
+    "OPTIONS",
+    "PRIOR_PLANT",
+    "Scenario",
+]
+
+#: Where the ``energy-online`` law's prior comes from (:mod:`mmqp.speed_energy_prior`).
+ONLINE_PRIORS = ("auto", "ident", "table")
+
+#: The ``prior_params`` value that means "the plant's own parameter set".
+PRIOR_PLANT = "plant"
 
 #: Bound families on by default (see :mod:`mmqp.limits`).
 DEFAULT_LIMITS = DEFAULT_FAMILIES
@@ -60,6 +73,11 @@ class Scenario:
             ``energy``: the energy-optimal profile along the path).
         v_max: Largest desired end-effector speed [m/s].
         k: Slow-down gain of the ROC law (dimensionless).
+        forgetting: Forgetting factor λ of ``energy-online``'s recursive fit,
+            per window of 10 ticks, in [0.5, 1].
+        online_prior: Where ``energy-online``'s power model starts: ``auto``,
+            ``ident`` or ``table`` (:mod:`mmqp.speed_energy_prior`).
+        prior_params: The parameter set that prior is for (``plant``: ``params``).
         distance: Progress along the path at which the run stops [m], or None.
         duration: Simulated time at which the run stops [s], or None.
         T0: Control period [s].
@@ -130,6 +148,23 @@ class Scenario:
         help="largest speed",
     )  # fmt: skip
     k: float = _option(1.0, section="speed", key="k", low=0.0, help="ROC slow-down gain")
+    forgetting: float = _option(
+        0.99, section="speed", key="forgetting", low=0.5, high=1.0,
+        help="energy-online: forgetting factor of its recursive fit per 10-tick window, in "
+        "[0.5, 1] (1: never forget; memory about 1/(1 - forgetting) windows)",
+    )  # fmt: skip
+    online_prior: str = _option(
+        "auto", section="speed", key="online_prior", kind="choice",
+        choices=ONLINE_PRIORS,
+        help="energy-online: where its power model starts: auto (the cached offline "
+        "identification, else the actuator-table estimate), ident (identify if not cached) "
+        "or table",
+    )  # fmt: skip
+    prior_params: str = _option(
+        "plant", section="speed", key="prior_params", kind="str",
+        help="energy-online: parameter set its prior is for (plant: the plant's own params; "
+        "or default, paper-fit, a TOML file)",
+    )  # fmt: skip
     distance: float | None = _option(
         100.0, section="run", key="distance", kind="length", unit="m", low=0.0, low_open=True,
         help="stop after this progress along the path",
@@ -232,6 +267,8 @@ class Scenario:
         for name, option in OPTIONS.items():
             object.__setattr__(self, name, convert(option, name, getattr(self, name)))
         check_parameter_set(self.params)
+        if self.prior_params != PRIOR_PLANT:
+            check_parameter_set(self.prior_params)
         if self.distance is None and self.duration is None:
             raise ConfigError(
                 "distance = None and duration = None is not accepted; accepted: a distance [m] "

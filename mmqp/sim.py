@@ -150,6 +150,8 @@ def _loop(
     heading = _Heading(robot.base_pose(q)[2])
     stall = _Stall(T0)
     landed = False  # the previous command's step was the last one of an open path
+    # A speed law with an observe() method (energy-online) is fed each metered tick.
+    observe = getattr(ctrl.speed_law, "observe", None) if tracking.metered else None
     k = 0
     while k < max_ticks:
         when = f"tick {k} (t = {k * T0:.3f} s)"
@@ -172,6 +174,9 @@ def _loop(
             step = tracking.advance(q, v_meas, v)
         except SimulationError as exc:
             return "failed", f"{when}: {exc}"
+        if observe is not None:  # mean end-effector speed along the path over the tick
+            speed = float(tick.sample.tangent @ (tick.J @ (0.5 * (v_meas + step.v))))
+            observe(tick.s_d, speed, tick.sample.curvature, step.bus_power)
         _record(log, k * T0, q, v_meas, tick, step, (x, y, theta_unwrapped), sim)
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(tick.s_d)

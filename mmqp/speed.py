@@ -9,8 +9,9 @@ speed along the unit tangent of the path at the nearest point. Two laws ship:
   Γ a radius of curvature, but its formula is the curvature), so the robot slows
   down where the path bends.
 
-A third, ``energy`` (:mod:`mmqp.speed_energy`), is registered by name only,
-so that it is imported when first used.
+Two more, ``energy`` (:mod:`mmqp.speed_energy`) and its online variant
+``energy-online`` (:mod:`mmqp.speed_energy_online`), are registered by name
+only, so that they are imported when first used.
 
 Laws are looked up by name in :data:`SPEED_LAWS`; a registered factory takes
 the :class:`~mmqp.scenario.Scenario` and returns a :class:`SpeedLaw`. Other
@@ -134,4 +135,11 @@ SPEED_LAWS.register(
     "mmqp.speed_energy:make_energy_law",
     doc="the profile along the path minimising the identified energy, within v_max, "
     "the wheels' limits in curves and an acceleration limit (docs/energy-law.md)",
+)
+SPEED_LAWS.register(
+    "energy-online",
+    "mmqp.speed_energy_online:make_online_law",
+    doc="the energy law whose power model is re-identified from the meter as it runs "
+    "(recursive least squares, forgetting), re-planned ahead when it moves "
+    "(docs/energy-law.md#online-identification)",
 )

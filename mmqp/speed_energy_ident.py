@@ -56,6 +56,7 @@ __all__ = [
     "PROCEDURE_VERSION",
     "cache_folder",
     "cache_key",
+    "cached_fit",
     "identify",
     "measure_sample",
 ]
@@ -93,9 +94,11 @@ ORIGIN = (3.0, 3.0)
 #: Height of the identification paths [m].
 HEIGHT = 0.6
 
-#: Scenario fields that do not change the robot's power at a given speed.
+#: Scenario fields that do not change the robot's power at a given speed
+#: (the path, the speed law and the online law's own options).
 _PATH_FIELDS = frozenset(
     {"path", "path_noise", "path_closed", "speed_law", "v_max", "k", "distance", "duration"}
+    | {"forgetting", "online_prior", "prior_params"}
 )
 
 
@@ -193,14 +196,25 @@ def _load(file: FilePath) -> FitResult | None:
         return None
 
 
+def _cache_file(scenario: Scenario, robot: Robot) -> FilePath | None:
+    """Return the cache file of a robot and parameter set, or None if caching is off."""
+    folder = cache_folder()
+    return None if folder is None else folder / f"{cache_key(scenario, robot)}.json"
+
+
+def cached_fit(scenario: Scenario, robot: Robot) -> FitResult | None:
+    """Return the cached power model of the scenario's plant settings, or None (nothing run)."""
+    file = _cache_file(scenario, robot)
+    return None if file is None else _load(file)
+
+
 def identify(scenario: Scenario, robot: Robot, *, use_cache: bool = True) -> FitResult:
     """Return the robot's power model for the scenario's plant settings (cached).
 
     Raises:
         IdentificationError: Too little excitation or a singular fit.
     """
-    folder = cache_folder()
-    file = None if folder is None else folder / f"{cache_key(scenario, robot)}.json"
+    file = _cache_file(scenario, robot)
     if use_cache and file is not None:
         cached = _load(file)
         if cached is not None:

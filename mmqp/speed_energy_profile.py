@@ -86,10 +86,16 @@ def _programme(
     cap: NDArray[np.float64],
     ds: float,
     a_max: float,
+    start: int | None = None,
 ) -> tuple[NDArray[np.int64], float]:
-    """Return the optimal grid index at each of N points and the total cost [J]."""
+    """Return the optimal grid index at each of N points and the total cost [J].
+
+    ``start``: the grid index the first point must take (None: any allowed one).
+    """
     n = cap.size
     allowed = grid[None, :] <= cap[:, None] * (1.0 + 1e-12)
+    if start is not None:
+        allowed[0] = np.arange(grid.size) == start
     cost_to = np.where(allowed[0], 0.0, np.inf)
     back = np.zeros((n, grid.size), dtype=np.int64)
     for i in range(n - 1):
@@ -122,6 +128,7 @@ def optimal_profile(
     closed: bool = False,
     step: float = DEFAULT_STEP,
     speed_steps: int = DEFAULT_SPEED_STEPS,
+    v_start: float | None = None,
 ) -> SpeedProfile:
     """Return the speed profile minimising ∫ P(v, Γ, a)/v ds along a path.
 
@@ -134,6 +141,8 @@ def optimal_profile(
         closed: Whether the path is a loop of length ``s[-1]``.
         step: Stretch length ds [m], > 0.
         speed_steps: Number of grid speeds K, ≥ 2.
+        v_start: Speed the profile must start at [m/s] (snapped to the nearest
+            grid speed within the first cap; open paths only), or None (free).
 
     Raises:
         ParameterError: A bad argument or an infeasible programme.
@@ -165,7 +174,12 @@ def optimal_profile(
         index, _ = _programme(model, grid, g_all, c_all, ds, a_max)
         middle = index[n : 2 * n + 1]
     else:
-        middle, _ = _programme(model, grid, g, c, ds, a_max)
+        start = None
+        if v_start is not None:
+            check_number("v_start", v_start, 0.0, unit="m/s")
+            fits = np.flatnonzero(grid <= c[0] * (1.0 + 1e-12))
+            start = int(fits[np.argmin(np.abs(grid[fits] - v_start))])
+        middle, _ = _programme(model, grid, g, c, ds, a_max, start)
     v = grid[middle]
     mean = 0.5 * (v[1:] + v[:-1])
     accel = (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * ds)
