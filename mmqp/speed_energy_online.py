@@ -70,6 +70,8 @@ __all__ = [
     "REPLAN_SPACING",
     "REPLAN_TOLERANCE",
     "SETTLE_DISTANCE",
+    "STEADY_ACCEL",
+    "STEADY_CURVATURE",
     "WINDOW_TICKS",
     "OnlineEnergySpeed",
     "make_online_law",
@@ -105,6 +107,14 @@ REPLAN_HORIZON = 8.0
 
 #: Least progress between two re-plans [m].
 REPLAN_SPACING = 0.5
+
+#: Largest |acceleration| along the path of a window the fit uses [m/s²]: the power
+#: model is a steady-state one (braking's copper loss, for one, is not in it).
+STEADY_ACCEL = 0.05
+
+#: Largest change of the platform curvature within a window the fit uses [1/m]
+#: (entering and leaving a curve is a transient the steady-state model leaves out).
+STEADY_CURVATURE = 0.1
 
 #: Windows after which a still unexcited direction is logged (once).
 EXCITATION_WINDOWS = 20
@@ -159,6 +169,7 @@ class OnlineEnergySpeed(SpeedLaw):
         self._window: list[tuple[float, float, float]] = []
         self._logged_excitation = False
         self.replans = 0
+        self.skipped = 0
 
     @property
     def model(self) -> PowerModel:
@@ -212,8 +223,12 @@ class OnlineEnergySpeed(SpeedLaw):
         self._window = []
         s_w, v_w, p_w = data[:, 0], np.maximum(data[:, 1], 0.0), data[:, 2]
         g_w = np.interp(self._wrap(s_w), self._grid_s, self._grid_g)
-        span = float(s_w[-1] - s_w[0])
-        accel = (v_w[-1] ** 2 - v_w[0] ** 2) / (2.0 * span) if span > 0.0 else 0.0
+        if float(s_w[-1] - s_w[0]) <= 0.0:
+            return
+        accel = float(np.polyfit(s_w, 0.5 * v_w * v_w, 1)[0])  # a = d(v²/2)/ds
+        if abs(accel) > STEADY_ACCEL or float(np.ptp(g_w)) > STEADY_CURVATURE:
+            self.skipped += 1
+            return
         phi = regressors(v_w, g_w).mean(axis=0)
         self._fit.update(phi, float(p_w.mean()) - self._mass * max(accel, 0.0) * float(v_w.mean()))
         self._log_excitation(s)

@@ -14,8 +14,15 @@ forgetting divides the covariance by λ every update and winds up without
 bound; here the information matrix stays ≥ R₀, so the covariance stays
 ≤ R₀⁻¹ and the estimate keeps the prior there.
 
+**Noise.** σ is not assumed: each sample is weighted by 1/σ_k² with σ_k² the
+forgetting-weighted mean of the squared innovations e = y − φᵀθ (the
+residual before the update), at least the given floor σ_min². When the model
+fits the data poorly (a path whose transients the model leaves out), σ_k
+grows and the prior keeps more weight in the directions the data excite
+weakly; the well-excited combinations still follow the data.
+
 It is recursive in information form: the data's information S and its
-moment r are updated in O(n²) per sample (S ← λS + φφᵀ/σ², r ← λr + φy/σ²)
+moment r are updated in O(n²) per sample (S ← λS + φφᵀ/σ_k², r ← λr + φy/σ_k²)
 and the estimate is θ = θ₀ + (S + R₀)⁻¹ (r − S θ₀), one n × n Cholesky
 solve (n = 5 here: microseconds).
 
@@ -46,7 +53,7 @@ class RecursiveFit:
         prior: (n,) prior coefficients θ₀.
         prior_std: (n,) prior standard deviations s_j, > 0 (units of θ).
         forgetting: λ in (0, 1]; 1 never forgets (memory about 1/(1 − λ) updates).
-        noise: Measurement noise σ [units of y], > 0.
+        noise: Least measurement noise σ_min [units of y], > 0 (module docstring).
 
     Raises:
         ParameterError: A non-finite prior, a non-positive deviation or noise,
@@ -78,7 +85,8 @@ class RecursiveFit:
         self._info0 = np.diag(1.0 / std**2)
         self._scale = std  # R₀^(-1/2), for the excitation measure
         self._lambda = float(forgetting)
-        self._weight = 1.0 / float(noise) ** 2
+        self._floor = float(noise) ** 2
+        self._variance = self._floor
         n = prior.size
         self._S = np.zeros((n, n))
         self._r = np.zeros(n)
@@ -94,6 +102,11 @@ class RecursiveFit:
     def theta(self) -> NDArray[np.float64]:
         """(n,) the current estimate θ (a copy)."""
         return self._theta.copy()
+
+    @property
+    def noise(self) -> float:
+        """The current noise estimate σ_k (at least the floor) [units of y]."""
+        return float(np.sqrt(max(self._variance, self._floor)))
 
     @property
     def covariance(self) -> NDArray[np.float64]:
@@ -112,7 +125,12 @@ class RecursiveFit:
             )
         if not (np.all(np.isfinite(phi)) and np.isfinite(y)):
             return self.theta
-        lam, w = self._lambda, self._weight
+        lam = self._lambda
+        innovation = float(y) - float(phi @ self._theta)
+        self._variance = lam * self._variance + (1.0 - lam) * innovation**2
+        if lam == 1.0:  # no forgetting: the running mean of the squared innovations
+            self._variance += (innovation**2 - self._variance) / (self.updates + 1)
+        w = 1.0 / max(self._variance, self._floor)
         self._S = lam * self._S + w * np.outer(phi, phi)
         self._r = lam * self._r + w * phi * float(y)
         rhs = self._r - self._S @ self._prior
@@ -129,6 +147,16 @@ class RecursiveFit:
         """
         scaled = self._scale[:, None] * self._S * self._scale[None, :]
         return np.linalg.eigvalsh(0.5 * (scaled + scaled.T))
+
+    def excited_directions(self) -> NDArray[np.float64]:
+        """Return the (k, n) orthonormal directions the data have excited.
+
+        In prior-scaled coordinates (θ_j / s_j): the eigenvectors of
+        :meth:`excitation` whose eigenvalue is at least :data:`EXCITED`.
+        """
+        scaled = self._scale[:, None] * self._S * self._scale[None, :]
+        values, vectors = np.linalg.eigh(0.5 * (scaled + scaled.T))
+        return vectors[:, values >= EXCITED].T
 
     def unexcited(self) -> int:
         """Return how many directions the data have not yet excited (see :meth:`excitation`)."""

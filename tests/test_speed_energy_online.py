@@ -181,8 +181,12 @@ def test_law_on_a_straight_line_logs_the_missing_excitation_once(paper, caplog):
     assert abs(ahead - base.at(s + 2.0, 0.0)) > 0.02
 
 
-def test_energy_online_is_registered_and_runs_from_the_cli(tmp_path, capsys):
+def test_energy_online_is_registered():
     assert "energy-online" in SPEED_LAWS.names()
+
+
+@pytest.mark.slow
+def test_energy_online_runs_from_the_cli(tmp_path):
     out = tmp_path / "run"
     argv = ["run", "--speed-law", "energy-online", "--online-prior", "table", "--distance", "2"]
     assert main([*argv, "--forgetting", "0.95", "--out", str(out), "--no-progress"]) == 0
@@ -233,6 +237,11 @@ def test_run_adapts_toward_the_plants_own_identification(paper):
     prior, final = _theta(law.prior.model), _theta(law.model)
     std = prior_std(law.prior.model)  # the fit's own metric (the prior's deviations)
     assert np.linalg.norm((final - own) / std) < np.linalg.norm((prior - own) / std)
+    # Along the directions the run excited, most of the gap is gone.
+    excited = law.fit.excited_directions()
+    assert excited.shape[0] >= 1
+    gap_before = np.linalg.norm(excited @ ((prior - own) / std))
+    assert np.linalg.norm(excited @ ((final - own) / std)) < 0.5 * gap_before
     # Where the run drove (0.5-0.6 m/s), the modelled power moved to the plant's.
     truth = PowerModel(*own)
     v = np.linspace(0.5, 0.6, 5)
