@@ -67,16 +67,22 @@ class SpeedProfile(NamedTuple):
 
 
 def _stretch_costs(
-    model: PowerModel, grid: NDArray[np.float64], curvature: float, ds: float, a_max: float
-) -> NDArray[np.float64]:
-    """Return the (K, K) cost [J] from speed grid[a] to grid[b] (inf where |a| > a_max)."""
+    model: PowerModel, grid: NDArray[np.float64], ds: float, a_max: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Return the (K, K) cost [J] from speed grid[a] to grid[b] as a polynomial in |Γ|.
+
+    The cost at curvature Γ is ``flat + lin·|Γ| + quad·Γ²`` with ``flat`` the
+    (K, K) cost on a straight stretch (inf where |a| > a_max), ``quad`` (K, K)
+    and ``lin`` a number: P(v̄, Γ, a)/v̄·ds = (p0 + c1·v̄ + c2·v̄² + m·max(a, 0)·v̄)/v̄·ds
+    + d1·|Γ|·ds + d2·Γ²·v̄·ds. Computed once per programme, not per stretch.
+    """
     va = grid[:, None]
     vb = grid[None, :]
     mean = 0.5 * (va + vb)
     accel = (vb * vb - va * va) / (2.0 * ds)
-    cost = model.power(mean, curvature, accel) / mean * ds
-    cost[np.abs(accel) > a_max * (1.0 + 1e-9)] = np.inf
-    return cost
+    flat = model.power(mean, 0.0, accel) / mean * ds
+    flat[np.abs(accel) > a_max * (1.0 + 1e-9)] = np.inf
+    return flat, model.d2 * mean * ds, model.d1 * ds
 
 
 def _programme(
@@ -98,9 +104,10 @@ def _programme(
         allowed[0] = np.arange(grid.size) == start
     cost_to = np.where(allowed[0], 0.0, np.inf)
     back = np.zeros((n, grid.size), dtype=np.int64)
+    flat, quad, lin = _stretch_costs(model, grid, ds, a_max)
     for i in range(n - 1):
-        g = 0.5 * (curvature[i] + curvature[i + 1])
-        total = cost_to[:, None] + _stretch_costs(model, grid, g, ds, a_max)
+        g = abs(0.5 * (curvature[i] + curvature[i + 1]))
+        total = cost_to[:, None] + (flat + lin * g + quad * (g * g))
         back[i + 1] = np.argmin(total, axis=0)
         cost_to = total[back[i + 1], np.arange(grid.size)]
         cost_to[~allowed[i + 1]] = np.inf
