@@ -263,5 +263,6 @@ class KinematicController:
             v_d = min(v_d, max(self.path.length - s_d, 0.0) / self.T0)
         b = _task_reference(v_d, sample.tangent, error, self.gains, self.T0)
         v0 = self.secondary(self.robot, q, J, sample)
+        self.resolver.observe(q)
         resolution = self.resolver.solve(J, b, v0, self._tick_bounds(q, v_prev, *J.shape))
         return Tick(h, J, s_d, sample, v_d, b, v0, resolution)

@@ -29,6 +29,7 @@ from .options import Option, convert
 from .param_sets import check_parameter_set
 from .plant.options import GROUND_MODELS
 from .resolve import DEFAULT_BACKEND, FALLBACKS, RESOLVERS
+from .resolve.power_defaults import DEFAULT_V0_WEIGHT
 from .secondary import SECONDARIES
 from .speed import SPEED_LAWS
 from .tracking import PLANTS
@@ -65,12 +66,15 @@ class Scenario:
         T0: Control period [s].
         gains: Error weights W_m (x, y, z), each in (0, 1).
         resolver: A registered resolver (``pinv``: eq. 11, saturated into the
-            bounds; ``qp``: its weighted QP mirror, bounds as constraints).
+            bounds; ``qp``: its weighted QP mirror, bounds as constraints;
+            ``qp-power``: the QP of least modelled electrical power).
         solver: QP backend (any installed qpsolvers backend) for ``qp``.
         weights: ``identity`` (W = I), ``platform`` (platform motion
             ``platform_weight`` times costlier) or ``energy`` (W from the
             actuator model).
         platform_weight: Cost ratio of platform to arm motion for ``platform``.
+        power_v0_weight: Weight ε of the lower-priority term ε·½‖v − v0‖² of
+            ``qp-power`` (its power terms are in watts).
         limits: Bound families applied every tick: any of ``velocity``,
             ``position`` (joint ranges as rate bounds), ``acceleration``.
         slack: Give the QP a task slack (always feasible; σ is logged).
@@ -164,6 +168,11 @@ class Scenario:
     platform_weight: float = _option(
         DEFAULT_PLATFORM_WEIGHT, section="resolver", key="platform_weight", low=0.0,
         low_open=True, help="cost ratio of platform to arm motion for --weights platform",
+    )  # fmt: skip
+    power_v0_weight: float = _option(
+        DEFAULT_V0_WEIGHT, section="resolver", key="power_v0_weight", low=0.0,
+        low_open=True, unit="W/(m/s)² or W/(rad/s)²",
+        help="weight ε of the lower-priority term ε·½|v − v0|² of --resolver qp-power",
     )  # fmt: skip
     limits: tuple[str, ...] = _option(
         DEFAULT_LIMITS, section="resolver", key="limits", kind="families",

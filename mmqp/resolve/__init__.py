@@ -2,10 +2,10 @@
 
 A resolver turns the task J v = b, a secondary velocity v0 and the tick's
 bounds into the command v (:class:`~mmqp.resolve.base.Resolver`). The package
-registers the closed form of eq. (11) (``pinv``) and its weighted QP mirror
-(``qp``); other packages add resolvers through the entry-point group
-``mmqp.resolvers``. A registered factory takes ``(scenario, robot)`` and
-returns a :class:`Resolver`.
+registers the closed form of eq. (11) (``pinv``), its weighted QP mirror
+(``qp``) and the power-cost QP (``qp-power``); other packages add resolvers
+through the entry-point group ``mmqp.resolvers``. A registered factory takes
+``(scenario, robot)`` and returns a :class:`Resolver`.
 
 The resolver classes are imported on first use, so that listing the names
 (to check a scenario) imports neither SciPy nor a QP backend.
@@ -29,6 +29,7 @@ __all__ = [
     "FALLBACKS",
     "RESOLVERS",
     "Bounds",
+    "PowerQP",
     "PseudoInverse",
     "Resolution",
     "Resolver",
@@ -48,8 +49,13 @@ RESOLVERS.register(
     "mmqp.resolve.qp:from_scenario",
     doc="its weighted QP mirror, bounds as constraints",
 )
+RESOLVERS.register(
+    "qp-power",
+    "mmqp.resolve.power:from_scenario",
+    doc="the QP of least modelled electrical power, v0 at low weight",
+)
 
-_LAZY = {"PseudoInverse": ".pseudoinverse", "WeightedQP": ".qp"}
+_LAZY = {"PowerQP": ".power", "PseudoInverse": ".pseudoinverse", "WeightedQP": ".qp"}
 
 
 def __getattr__(name: str) -> Any:

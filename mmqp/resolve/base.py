@@ -176,6 +176,14 @@ class Resolver(ABC):
             The commanded velocity and what limited it.
         """
 
+    def observe(self, q: np.ndarray) -> None:
+        """Take note of the tick's configuration q (nq,), called before :meth:`solve`.
+
+        For a resolver whose cost depends on the configuration (``qp-power``'s
+        gravity term); the default does nothing.
+        """
+        return None
+
     def bound_buffers(self, n: int, m: int) -> Bounds | None:
         """Return arrays this resolver reads its bounds from, to be filled in place, or None.
 
