@@ -87,11 +87,14 @@ class PowerWorkspace(Workspace):
         turning: Cost matrix entry of ã (2 s).
         delta: Regularisation δ of the auxiliary block.
 
+    With no L1 rows (K = 0, s = 0) there is no ã and no t: x = [v (, σ)].
+
     Attributes:
         nv, K: Velocities and L1 rows; t_plus, t_minus, sigma: slices of x.
         v_lb, v_ub: (nv,) views of the box of v (the resolver's bound buffers).
         c1_plus, c1_minus: (K,) views of the L1 costs in q; q_v: (nv,) view of v's.
-        A_v: (m, nv) view of J in A; turn: index of ã's entry in the yaw row of A.
+        A_v: (m, nv) view of J in A; turn: index of ã's entry in the yaw row of A
+            (None without L1 rows).
     """
 
     def __init__(
@@ -105,28 +108,30 @@ class PowerWorkspace(Workspace):
         delta: float,
     ) -> None:
         nv, K = hessian.shape[0], L.shape[0]
-        N = nv + 1 + 2 * K + (m if slack else 0)
+        na = 1 if K else 0  # ã exists with the L1 rows (the last one is ω's)
+        N = nv + na + 2 * K + (m if slack else 0)
         super().__init__(np.ones(N), m + K, False, rho)
         self.nv, self.K, self.has_slack = nv, K, slack
-        self.t_plus = slice(nv + 1, nv + 1 + K)
-        self.t_minus = slice(nv + 1 + K, nv + 1 + 2 * K)
-        self.sigma = slice(nv + 1 + 2 * K, N)
+        self.t_plus = slice(nv + na, nv + na + K)
+        self.t_minus = slice(nv + na + K, nv + na + 2 * K)
+        self.sigma = slice(nv + na + 2 * K, N)
         self.P[...] = 0.0
         self.P[:nv, :nv] = hessian
-        aux = np.arange(nv, nv + 1 + 2 * K)
+        aux = np.arange(nv, nv + na + 2 * K)
         self.P[aux, aux] = delta
-        self.P[nv, nv] += turning
         self.A[m:, :nv] = L
         self.A[m:, self.t_plus] = -np.eye(K)
         self.A[m:, self.t_minus] = np.eye(K)
-        self.turn = (m + K - 1, nv)
+        self.turn = (m + K - 1, nv) if K else None
+        if K:
+            self.P[nv, nv] += turning
         if slack:
-            sig = np.arange(nv + 1 + 2 * K, N)
+            sig = np.arange(nv + na + 2 * K, N)
             self.P[sig, sig] = rho
             self.A[:m, self.sigma] = np.eye(m)
         self.upper[N + m :] = 0.0
         self.lower[N + m :] = 0.0
-        self.lower[nv + 1 : nv + 1 + 2 * K] = 0.0  # t⁺, t⁻ ≥ 0; ã and σ stay free
+        self.lower[nv + na : nv + na + 2 * K] = 0.0  # t⁺, t⁻ ≥ 0; ã and σ stay free
         self.q_v = self.q[:nv]
         self.c1_plus, self.c1_minus = self.q[self.t_plus], self.q[self.t_minus]
         self.A_v = self.A[:m, :nv]
@@ -199,9 +204,9 @@ class PowerQP(WeightedQP):
         )
         yaw_row = np.zeros((1, n))
         yaw_row[0, 1] = 1.0
-        self.L = np.vstack([model.A, yaw_row])
+        self.L = np.vstack([model.A, yaw_row]) if scale > 0.0 else np.zeros((0, n))
         self.regeneration = regeneration
-        self._c1 = np.zeros(self.L.shape[0])
+        self._c1 = np.zeros(model.A.shape[0] + 1)
         self.delta = AUX_REGULARISATION * float(np.max(np.diag(self.hessian)))
         self._robot = robot
         self._data = robot.model.createData()
@@ -234,7 +239,7 @@ class PowerQP(WeightedQP):
 
         The linear cost is the gravity part (without −ε v0), all scaled by s [W/(unit v)].
         """
-        c = self._c1.copy()
+        c = np.zeros(self.model.A.shape[0] + 1)
         c[:-1] = self.power_scale * self.model.coulomb + self._gravity_l1
         c[-1] = self.power_scale * self._turn_gain
         slope = self.model.yaw_gain * self._slope(self.u_star)
@@ -289,13 +294,14 @@ class PowerQP(WeightedQP):
         ws = cast(PowerWorkspace, self._spaces.get((n, m, slack)) or self._space(n, m, slack))
         np.multiply(-self.v0_weight, v0, out=ws.q_v)
         ws.q_v += self._linear
-        c = self._c1
-        np.add(self.model.coulomb * self.power_scale, self._gravity_l1, out=c[:-1])
-        c[-1] = self.power_scale * self._turn_gain
-        ws.c1_plus[...] = c
-        ws.c1_minus[...] = c
-        slope = self.model.yaw_gain * self._slope(self.u_star)
-        ws.A[ws.turn] = -1.0 / math.sqrt(slope) if slope > 0.0 else 0.0
+        if ws.turn is not None:  # s > 0: the L1 rows and the turning split
+            c = self._c1
+            np.add(self.model.coulomb * self.power_scale, self._gravity_l1, out=c[:-1])
+            c[-1] = self.power_scale * self._turn_gain
+            ws.c1_plus[...] = c
+            ws.c1_minus[...] = c
+            slope = self.model.yaw_gain * self._slope(self.u_star)
+            ws.A[ws.turn] = -1.0 / math.sqrt(slope) if slope > 0.0 else 0.0
         ws.A_v[...] = J
         ws.b_task_upper[...] = b
         ws.b_task_lower[...] = b

@@ -12,4 +12,4 @@ __all__ = ["AUX_REGULARISATION", "DEFAULT_V0_WEIGHT"]
 DEFAULT_V0_WEIGHT = 0.1
 
 #: δ of the auxiliary variables' regularisation, relative to the v-block's diagonal.
-AUX_REGULARISATION = 1e-10
+AUX_REGULARISATION = 1e-6
