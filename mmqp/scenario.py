@@ -73,8 +73,8 @@ class Scenario:
             ``platform_weight`` times costlier) or ``energy`` (W from the
             actuator model).
         platform_weight: Cost ratio of platform to arm motion for ``platform``.
-        power_v0_weight: Weight ε of the lower-priority term ε·½‖v − v0‖² of
-            ``qp-power`` (its power terms are in watts).
+        power_v0_weight: Weight ε of the term ε·½‖v − v0‖² of ``qp-power`` (its
+            power terms are in watts).
         limits: Bound families applied every tick: any of ``velocity``,
             ``position`` (joint ranges as rate bounds), ``acceleration``.
         slack: Give the QP a task slack (always feasible; σ is logged).
@@ -172,7 +172,8 @@ class Scenario:
     power_v0_weight: float = _option(
         DEFAULT_V0_WEIGHT, section="resolver", key="power_v0_weight", low=0.0,
         low_open=True, unit="W/(m/s)² or W/(rad/s)²",
-        help="weight ε of the lower-priority term ε·½|v − v0|² of --resolver qp-power",
+        help="weight ε of the term ε·½|v − v0|² of --resolver qp-power (its power terms "
+        "are in W; below the default the per-tick minimiser loses the path)",
     )  # fmt: skip
     limits: tuple[str, ...] = _option(
         DEFAULT_LIMITS, section="resolver", key="limits", kind="families",

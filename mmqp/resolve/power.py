@@ -3,20 +3,30 @@
 Decision variable x = [v (n), ã (1), t⁺ (K), t⁻ (K)] (+ σ (m) with the slack on), with
 K = k + 1 L1 rows (the k motor speeds A v and the yaw rate ω)::
 
-    minimise    s·[vᵀ H v + g(q)ᵀ v + ã² + c(q)ᵀ (t⁺ + t⁻)] + ε·½ ‖v − v0‖²
+    minimise    s·[vᵀ H v + (v − v_prev)ᵀ H_a (v − v_prev) + g(q)ᵀ v + ã²
+                   + c(q)ᵀ (t⁺ + t⁻)] + ε·½ ‖v − v0‖²
                 + ½ δ (ã² + ‖t⁺‖² + ‖t⁻‖²)  (+ ½ ρ ‖σ‖²)
     subject to  J v (+ σ) = b
                 A v − t⁺_m + t⁻_m = 0,   ω − ã/√(γ D(u*)) − t⁺_ω + t⁻_ω = 0
                 lb ≤ v ≤ ub,   t⁺, t⁻ ≥ 0
 
-H, g(q), the L1 costs c(q) (Coulomb, rolling, the braking half of gravity; γ M_max for
-the yaw row) and the turning slope D(u*) are the power model's
+H, the acceleration term H_a (the rotors' inertial copper loss from the previous
+command v_prev over T0), g(q), the L1 costs c(q) (Coulomb, rolling, the braking half
+of gravity; γ M_max for the yaw row) and the turning slope D(u*) are the power model's
 (:mod:`mmqp.resolve.power_model`). Splitting ω = a + (t⁺_ω − t⁻_ω) with the cost
 γ D a² + γ M_max |t⁺_ω − t⁻_ω| is the Huber function of the turning power exactly;
 ã = a·√(γ D) keeps the cost matrix constant (only A changes with u*, which the
 backends update every tick anyway). s is ``power_scale`` (1: the model's watts), ε
-the v0 weight (scenario option ``power_v0_weight``): v0 is kept as a lower-priority
-term, with a weight small against the power terms (H's diagonal is 0.6–118).
+the v0 weight (scenario option ``power_v0_weight``). The design was v0 at low priority
+(ε small against H's diagonal, 0.6–118); measured, every ε below 1000 lost the path on
+some cell of the compare matrix (the per-tick minimiser lets the arm take the curves
+until its reach runs out, then the platform cannot turn fast enough), so the default
+:data:`~mmqp.resolve.power_defaults.DEFAULT_V0_WEIGHT` = 1000 keeps v0 as the larger
+term and the power terms move the command within it (docs/qp-power.md).
+
+The bounds are ``qp``'s box lb ≤ v ≤ ub only. Bounding |A v| by the motors' speed
+limits through t⁺, t⁻ ≤ ω_max was tried: on the compare matrix it made 2–7 of 8 cells
+infeasible (the task then needs more than the bounded motors give), so it is not done.
 
 The L1 terms. With c > 0 at most one of t⁺_i, t⁻_i is non-zero at the optimum (else
 lowering both by their minimum keeps the row and lowers the cost), so
@@ -54,6 +64,7 @@ import numpy as np
 
 from ..checks import check_number
 from ..errors import ConfigError, ParameterError
+from ..kinematic import DEFAULT_T0
 from .base import DEFAULT_BACKEND, Bounds, Resolution, Status
 from .power_defaults import AUX_REGULARISATION, DEFAULT_V0_WEIGHT
 from .power_model import PowerModel, build_power_model
@@ -132,6 +143,7 @@ class PowerWorkspace(Workspace):
         self.upper[N + m :] = 0.0
         self.lower[N + m :] = 0.0
         self.lower[nv + na : nv + na + 2 * K] = 0.0  # t⁺, t⁻ ≥ 0; ã and σ stay free
+
         self.q_v = self.q[:nv]
         self.c1_plus, self.c1_minus = self.q[self.t_plus], self.q[self.t_minus]
         self.A_v = self.A[:m, :nv]
@@ -146,9 +158,11 @@ class PowerQP(WeightedQP):
         robot: The robot (its model gives the gravity torques).
         table: Its actuator table (after any parameter set); None: the robot's own.
         plant_options: The plant's options (ground model, χ); None: the defaults.
-        v0_weight: ε > 0 of the lower-priority term ε·½‖v − v0‖².
+        v0_weight: ε > 0 of the term ε·½‖v − v0‖² [W per unit²].
         power_scale: s ≥ 0 multiplying the power terms (0: eq. 11's limit).
         regeneration: λ in [0, 1] of the meter: the share of braking power returned.
+        T0: Control period [s] of the acceleration term (the copper loss of the rotors'
+            inertial torque from the previous command to this one).
         backend, slack, slack_weight, fallback, native, warm_start, settings: As for
             :class:`~mmqp.resolve.qp.WeightedQP`.
 
@@ -169,6 +183,7 @@ class PowerQP(WeightedQP):
         v0_weight: float = DEFAULT_V0_WEIGHT,
         power_scale: float = 1.0,
         regeneration: float = 0.0,
+        T0: float = DEFAULT_T0,
         backend: str = DEFAULT_BACKEND,
         slack: bool = False,
         slack_weight: float = DEFAULT_SLACK_WEIGHT,
@@ -186,11 +201,11 @@ class PowerQP(WeightedQP):
                 f"robot = {robot.spec.name!r} is not accepted by resolver qp-power; accepted: "
                 "a robot with an actuator table (the power model needs its motors)"
             )
-        model = build_power_model(robot, table, plant_options)
+        model = build_power_model(robot, table, plant_options, T0)
         self.model: PowerModel = model
         self.v0_weight, self.power_scale = eps, scale
         n = model.n
-        self.hessian = 2.0 * scale * model.quadratic + eps * np.eye(n)
+        self.hessian = 2.0 * scale * (model.quadratic + model.inertial) + eps * np.eye(n)
         self.hessian.flags.writeable = False
         super().__init__(
             weights=np.diag(self.hessian).copy(),
@@ -215,6 +230,8 @@ class PowerQP(WeightedQP):
         self._slope = model.yaw_slope()
         self._turn_gain = model.yaw_gain * float(model.ground.moment)
         self.u_star = 0.0
+        self.v_prev = np.zeros(n)
+        self._pull = -2.0 * scale * np.asarray(model.inertial)  # linear cost per v_prev
         self._free: Bounds | None = None
 
     def __repr__(self) -> str:
@@ -294,6 +311,7 @@ class PowerQP(WeightedQP):
         ws = cast(PowerWorkspace, self._spaces.get((n, m, slack)) or self._space(n, m, slack))
         np.multiply(-self.v0_weight, v0, out=ws.q_v)
         ws.q_v += self._linear
+        ws.q_v += self._pull @ self.v_prev
         if ws.turn is not None:  # s > 0: the L1 rows and the turning split
             c = self._c1
             np.add(self.model.coulomb * self.power_scale, self._gravity_l1, out=c[:-1])
@@ -326,7 +344,8 @@ class PowerQP(WeightedQP):
             bounds: Box bounds on v, or None.
 
         Returns:
-            As :meth:`WeightedQP.solve`; this command's u is the next tick's u*.
+            As :meth:`WeightedQP.solve`; this command is the next tick's v_prev (and
+            its u the next tick's u*).
         """
         if bounds is None:  # the box of t ≥ 0 is always there: pass an infinite one for v
             n = np.shape(J)[1] if np.ndim(J) == 2 else 0
@@ -335,6 +354,7 @@ class PowerQP(WeightedQP):
             bounds = self._free
         result = super().solve(J, b, v0, bounds)
         self.u_star = float(result.v[0])
+        self.v_prev = result.v
         return result
 
     def _resolution(
@@ -378,6 +398,7 @@ def from_scenario(scenario: Scenario, robot: Robot) -> PowerQP:
         plant_options=PlantOptions(ground=scenario.ground),
         v0_weight=scenario.power_v0_weight,
         regeneration=scenario.regeneration,
+        T0=scenario.T0,
         backend=scenario.solver,
         slack=scenario.slack,
         fallback=scenario.fallback,

@@ -23,6 +23,11 @@ that depend on ω_m are (:func:`build_power_model` derives each coefficient):
 * |ω_m|-proportional (L1): (e + 2 r b)(τ_c + τ_rr) |ω_m| — Coulomb friction and the
   wheels' rolling resistance (nominal loads), their mechanical power and their copper
   cross term with the viscous torque.
+* acceleration (rotor inertia): the inertial torque J_a α of the reflected rotor, with
+  α ≈ (ω_m − ω_m,prev)/T0 over one control period, costs the copper loss
+  r (J_a/T0)² (ω_m − ω_m,prev)²: vᵀ H_a v − 2 v_prevᵀ H_a v + const with
+  H_a = Aᵀ diag(r J_a²/T0²) A / η_d (the links' own inertia is left out: it changes
+  with q, and the reflected rotors dominate at gear ratios of 300–500).
 * turning: the ground's yaw moment M(u, ω) (:mod:`mmqp.plant.ground`) seen at the
   side motors, τ_turn = A⁻ᵀ [0, M, 0…], costs Σ_j (e + 2 r b)_j τ_turn,j ω_m,j
   = γ_yaw M ω (identical side motors). M ω is modelled by the Huber function of ω
@@ -48,6 +53,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..actuators import DRIVE_ROLES, ROLE_ARM, ActuatorTable
+from ..checks import check_number
+from ..kinematic import DEFAULT_T0
 from ..plant.drive import YAW, Drive, build_drive
 from ..plant.ground import (
     GroundForces,
@@ -81,6 +88,8 @@ class PowerModel:
     Attributes:
         A: (k, n) motor map v → motor output speeds (effective track χ·B) [rad/s].
         quadratic: (n, n) H: the quadratic part of the power is vᵀ H v [W].
+        inertial: (n, n) H_a of the acceleration term per control period T0 [W].
+        speed_limit: (k,) the motors' largest output speeds [rad/s].
         gravity_gain: (k,) (2 r b + e)/η_d: linear power per unit holding torque and
             motor speed [W/(N·m·rad/s)].
         coulomb: (k,) L1 coefficients (e + 2 r b)(τ_c + τ_rr)/η_d [W/(rad/s)].
@@ -95,6 +104,8 @@ class PowerModel:
 
     A: np.ndarray
     quadratic: np.ndarray
+    inertial: np.ndarray
+    speed_limit: np.ndarray
     gravity_gain: np.ndarray
     coulomb: np.ndarray
     yaw_gain: float
@@ -213,7 +224,10 @@ def nominal_loads(robot: Robot, drive: Drive) -> np.ndarray:
 
 
 def build_power_model(
-    robot: Robot, table: ActuatorTable, options: PlantOptions | None = None
+    robot: Robot,
+    table: ActuatorTable,
+    options: PlantOptions | None = None,
+    T0: float = DEFAULT_T0,
 ) -> PowerModel:
     """Derive the power cost's coefficients from the actuator table and the plant's drive.
 
@@ -221,6 +235,7 @@ def build_power_model(
         robot: The robot (geometry, mass, arm joints).
         table: The actuator table (after the scenario's parameter set).
         options: The plant's options (ground model, χ); None: the defaults.
+        T0: Control period of the acceleration term [s], > 0.
 
     Returns:
         The coefficients of the module docstring.
@@ -228,6 +243,7 @@ def build_power_model(
     Raises:
         ParameterError: The table does not match the robot.
     """
+    check_number("T0", T0, 0.0, low_open=True, unit="s")
     drive = build_drive(robot, table, options if options is not None else PlantOptions())
     specs = table.actuators
     r = np.array([s.resistance / s.k_t**2 for s in specs])
@@ -241,6 +257,8 @@ def build_power_model(
     tc_total = tc + ground.rolling  # rolling resistance: a load torque ∝ sign(ω) at a wheel
     linear = (e + 2.0 * r * b) / eta
     quadratic = A.T @ np.diag((r * b * b + e * b) / eta) @ A
+    inertia = np.array([s.rotor_inertia for s in specs])
+    inertial = A.T @ np.diag(r * (inertia / T0) ** 2 / eta) @ A
     sides = np.array([j for j, s in enumerate(specs) if s.role in DRIVE_ROLES], dtype=int)
     turn = drive.A_inv.T[:, YAW]  # motor torques per unit yaw moment
     yaw_gain = float(np.sum(linear[sides] * turn[sides] * A[sides, YAW]))
@@ -248,6 +266,8 @@ def build_power_model(
     return PowerModel(
         A=_frozen(A),
         quadratic=_frozen(0.5 * (quadratic + quadratic.T)),
+        inertial=_frozen(0.5 * (inertial + inertial.T)),
+        speed_limit=_frozen([s.speed_limit for s in specs]),
         gravity_gain=_frozen(linear),
         coulomb=_frozen(linear * tc_total),
         yaw_gain=yaw_gain,
