@@ -6,10 +6,12 @@ import json
 
 import numpy as np
 import pytest
+import qpsolvers
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mmqp.cli import main
+from mmqp.config import scenario_from_toml
 from mmqp.energy import EnergyModel
 from mmqp.errors import ConfigError, MmqpError, ParameterError
 from mmqp.plant import Plant, PlantOptions
@@ -262,9 +264,16 @@ def test_power_minimiser_uses_less_modelled_power_than_eq11(paper):
 
 def test_registered_and_scenario_option(paper):
     assert "qp-power" in RESOLVERS
-    s = Scenario(resolver="qp-power", power_v0_weight=2.0, distance=1.0)
+    s = scenario_from_toml('distance = 1.0\n[resolver]\nkind = "qp-power"\npower_v0_weight = 2.0\n')
+    assert s.resolver == "qp-power" and s.power_v0_weight == 2.0
     qp = RESOLVERS.get("qp-power")(s, paper)
     assert isinstance(qp, PowerQP) and qp.v0_weight == 2.0
+
+
+def test_bad_toml_value_is_one_line():
+    with pytest.raises(ConfigError) as e:
+        scenario_from_toml('distance = 1.0\n[resolver]\npower_v0_weight = "big"\n')
+    assert "\n" not in str(e.value) and "power_v0_weight" in str(e.value)
 
 
 @pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
@@ -304,3 +313,21 @@ def test_mmqp_run_qp_power_on_the_dynamic_plant(tmp_path):
     summary = json.loads((out / "summary.json").read_text())["summary"]
     assert summary["status"] == "completed" and summary["max_error"] < 0.02
     assert summary["energy"]["energy"] > 0
+
+
+@pytest.mark.parametrize("backend", ["quadprog", "proxqp", "clarabel", "osqp", "piqp"])
+def test_other_backends_agree_with_daqp(paper, backend):
+    """Every native backend solves the same QP (the semi-definite block regularised)."""
+    if backend not in qpsolvers.available_solvers:
+        pytest.skip(f"{backend} is not installed")
+    rng = np.random.default_rng(13)
+    ref = PowerQP(paper)
+    other = PowerQP(paper, backend=backend)
+    for _ in range(5):
+        q, J = _state(paper, rng)
+        b, v0 = rng.normal(0, 0.3, 3), rng.normal(0, 0.3, paper.n)
+        bounds = Bounds.symmetric(rng.uniform(0.3, 2.0, paper.n))
+        for qp in (ref, other):
+            qp.observe(q)
+        a, c = ref.solve(J, b, v0, bounds).v, other.solve(J, b, v0, bounds).v
+        np.testing.assert_allclose(c, a, atol=1e-5)
