@@ -89,7 +89,6 @@ class PowerModel:
         A: (k, n) motor map v → motor output speeds (effective track χ·B) [rad/s].
         quadratic: (n, n) H: the quadratic part of the power is vᵀ H v [W].
         inertial: (n, n) H_a of the acceleration term per control period T0 [W].
-        speed_limit: (k,) the motors' largest output speeds [rad/s].
         gravity_gain: (k,) (2 r b + e)/η_d: linear power per unit holding torque and
             motor speed [W/(N·m·rad/s)].
         coulomb: (k,) L1 coefficients (e + 2 r b)(τ_c + τ_rr)/η_d [W/(rad/s)].
@@ -105,7 +104,6 @@ class PowerModel:
     A: np.ndarray
     quadratic: np.ndarray
     inertial: np.ndarray
-    speed_limit: np.ndarray
     gravity_gain: np.ndarray
     coulomb: np.ndarray
     yaw_gain: float
@@ -267,7 +265,6 @@ def build_power_model(
         A=_frozen(A),
         quadratic=_frozen(0.5 * (quadratic + quadratic.T)),
         inertial=_frozen(0.5 * (inertial + inertial.T)),
-        speed_limit=_frozen([s.speed_limit for s in specs]),
         gravity_gain=_frozen(linear),
         coulomb=_frozen(linear * tc_total),
         yaw_gain=yaw_gain,
