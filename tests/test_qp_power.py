@@ -224,7 +224,9 @@ def test_effective_track_and_turning_torque_against_the_plant(paper):
     # turning torque per motor from the yaw moment through the effective track
     turn = 0.5 * (step.tau[-1, right] - step.tau[-1, left])
     f = model.ground.moment * np.abs(yaw_factor(drive, model.ground, np.array(u), np.array(w)))
-    assert turn == pytest.approx(float(f) * spec.wheel_radius * chain / effective, rel=0.05)
+    assert turn == pytest.approx(float(f) * spec.wheel_radius * chain / effective, rel=0.02)
+    # the geometric track would predict 1.79 times the torque
+    assert abs(turn / (float(f) * spec.wheel_radius * chain / spec.track) - 1.0) > 0.3
     # the model's slope D(u) is the ground's ∂M/∂ω at ω = 0
     slope = model.yaw_slope()(u)
     dm = (
