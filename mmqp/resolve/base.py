@@ -224,13 +224,19 @@ class Resolver(ABC):
         """
         return None
 
-    def observe(self, q: np.ndarray, s_d: float, sample: PathSample) -> None:
+    def observe(
+        self, q: np.ndarray, s_d: float | None = None, sample: PathSample | None = None
+    ) -> None:
         """See this tick's state just before :meth:`solve` (default: ignored).
+
+        For a resolver whose problem depends on more than J, b and v0: the
+        configuration (``qp-power``'s gravity term) or the progress along the path
+        (``mpc``). The controller calls it only for a resolver that overrides it.
 
         Args:
             q: (nq,) measured configuration.
-            s_d: Progress of the nearest path point [m] (unwrapped).
-            sample: The path sample at s_d.
+            s_d: Progress of the nearest path point [m] (unwrapped), or None.
+            sample: The path sample at s_d, or None.
         """
         return None
 

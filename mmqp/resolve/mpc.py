@@ -185,9 +185,11 @@ class RecedingHorizon(Resolver):
         self._position = limits is not None and limits.position
         self._plan = None
 
-    def observe(self, q: np.ndarray, s_d: float, sample: PathSample) -> None:
+    def observe(
+        self, q: np.ndarray, s_d: float | None = None, sample: PathSample | None = None
+    ) -> None:
         """Keep this tick's q (nq,), progress s_d [m] and path sample for :meth:`solve`."""
-        self._observed = (q, s_d, sample)
+        self._observed = None if s_d is None or sample is None else (q, s_d, sample)
 
     # ------------------------------------------------------------------ one tick
     def solve(
