@@ -7,9 +7,10 @@ states spread along the run:
   (``PseudoInverse``): ``max_err`` is max |v − v_eq11|.
 * ``bound``: the run's limits (velocity, position, acceleration) with the task
   velocity scaled by :data:`STRESS_SCALE`, keeping only the states where the
-  problem stays feasible and a bound is active at daqp's solution (the
-  reference). Reported beside ``max_err``: the largest equality residual
-  |J v − b|∞ and the largest bound violation.
+  problem stays feasible with its box shrunk by :data:`FEASIBILITY_MARGIN` on
+  every side and a bound is active at daqp's solution (the reference).
+  Reported beside ``max_err``: the largest equality residual |J v − b|∞ and
+  the largest bound violation.
 
 Each problem is solved by every backend through ``qpsolvers.solve_problem``
 on the problem as built (dense P and A, the project's settings, no initial
@@ -32,17 +33,35 @@ import numpy as np
 import qpsolvers
 
 from mmqp.limits import Limits
-from mmqp.resolve import PseudoInverse
+from mmqp.resolve import Bounds, PseudoInverse
 from mmqp.resolve.qp import BACKEND_SETTINGS, NoSolutionFound, WeightedQP
 
 from .common import interleaved, timing_stats
 from .natives import NATIVE_BACKENDS, NativeSolvers
 from .states import BenchStates
 
-__all__ = ["STRESS_SCALE", "TOLERANCES", "backend_names", "measure_backends"]
+__all__ = [
+    "FEASIBILITY_MARGIN",
+    "STRESS_SCALE",
+    "TOLERANCES",
+    "backend_names",
+    "measure_backends",
+    "well_posed",
+]
 
 #: The task velocity of the ``bound`` set is the run's times this, so that bounds bind.
 STRESS_SCALE = 2.0
+
+#: Least margin [m/s, rad/s] by which a ``bound`` problem is feasible: it must stay
+#: feasible with every finite bound moved inwards by this much. The ×2 task makes
+#: a few problems whose feasible set is almost empty (one in 10,000 on TIAGo, a
+#: margin of 3.2e-5, below OSQP's primal-infeasibility tolerance of 1e-4), where
+#: ADMM does not converge in a usable time: OSQP was still 3e-3 from daqp's
+#: solution after 10⁶ iterations, at every rho, sigma, alpha, scaling and
+#: tolerance tried. With its box widened to a margin of 1.3e-4 it still failed, at
+#: 3.3e-4 it was within 7e-13: 1e-3 keeps a factor of 3. Such problems say
+#: nothing about the run's ticks (the unscaled task never comes near them).
+FEASIBILITY_MARGIN = 1e-3
 
 #: Accepted distance to the reference, equality residual and bound violation per
 #: backend [m/s, rad/s] (the tolerances of the tests of the QP mirror).
@@ -58,13 +77,41 @@ def backend_names() -> tuple[str, ...]:
     return tuple(b for b in NATIVE_BACKENDS if b in installed)
 
 
-def _problem_sets(states: BenchStates, count: int) -> dict[str, tuple[list, list]]:
-    """Return {set name: (problems, reference solutions)} of ``count`` problems each."""
+def well_posed(
+    solver: WeightedQP, J: np.ndarray, b: np.ndarray, v0: np.ndarray, bounds: Bounds
+) -> bool:
+    """Whether J v = b has a solution strictly inside the box, by :data:`FEASIBILITY_MARGIN`.
+
+    Args:
+        solver: A QP (daqp) to test with.
+        J: (3, n) Jacobian.
+        b: (3,) task velocity [m/s].
+        v0: (n,) secondary velocity.
+        bounds: The box (n,) [m/s, rad/s]; infinite bounds stay infinite.
+    """
+    lower = bounds.lower + FEASIBILITY_MARGIN
+    upper = bounds.upper - FEASIBILITY_MARGIN
+    if not np.all(lower <= upper):
+        return False
+    try:
+        solver.solve(J, b, v0, Bounds(lower, upper))
+    except NoSolutionFound:
+        return False
+    return True
+
+
+def _problem_sets(states: BenchStates, count: int) -> tuple[dict[str, tuple[list, list]], int]:
+    """Return {set name: (problems, references)} of ``count`` problems each, and how many thin.
+
+    The second value counts the bound-active problems left out of ``bound`` for a
+    feasibility margin below :data:`FEASIBILITY_MARGIN`.
+    """
     robot, T0 = states.sim.robot, states.T0
     limits = Limits.for_robot(robot)
     builder, law, daqp = WeightedQP(), PseudoInverse(saturate=False), WeightedQP()
+    margin_check = WeightedQP()  # its own working set: the references stay as they were
     N = states.count
-    free_p, free_x, bound_p, bound_x = [], [], [], []
+    free_p, free_x, bound_p, bound_x, thin = [], [], [], [], 0
     for k in np.linspace(0, N - 1, min(count, N)).astype(int):
         J = robot.jacobian(states.q[k])
         b = J @ states.v_c[k]
@@ -83,10 +130,14 @@ def _problem_sets(states: BenchStates, count: int) -> dict[str, tuple[list, list
             res = daqp.solve(J, b, states.v0[k], bounds)
         except NoSolutionFound:  # infeasible: the scaled task leaves the box
             continue
-        if res.active.any():
-            bound_p.append(builder.build(J, b, states.v0[k], bounds))
-            bound_x.append(res.v)
-    return {"free": (free_p, free_x), "bound": (bound_p, bound_x)}
+        if not res.active.any():
+            continue
+        if not well_posed(margin_check, J, b, states.v0[k], bounds):
+            thin += 1
+            continue
+        bound_p.append(builder.build(J, b, states.v0[k], bounds))
+        bound_x.append(res.v)
+    return {"free": (free_p, free_x), "bound": (bound_p, bound_x)}, thin
 
 
 def _accuracy(problem: qpsolvers.Problem, x: np.ndarray | None, ref: np.ndarray) -> tuple:
@@ -173,7 +224,7 @@ def measure_backends(states: BenchStates, count: int) -> dict:
         ``{"sets": {name: problem count}, "results": {"<backend>/<api>/<set>": {...}}}``.
     """
     backends = backend_names()
-    sets = _problem_sets(states, count)
+    sets, thin = _problem_sets(states, count)
     results, sizes = {}, {}
     for set_name, (problems, refs) in sets.items():
         sizes[set_name] = len(problems)
@@ -185,5 +236,7 @@ def measure_backends(states: BenchStates, count: int) -> dict:
         "backends": list(backends),
         "sets": sizes,
         "stress_scale": STRESS_SCALE,
+        "thin_left_out": thin,
+        "feasibility_margin": FEASIBILITY_MARGIN,
         "results": results,
     }

@@ -20,7 +20,13 @@ import pinocchio as pin
 import pytest
 import qpsolvers
 from mmqp.benchmarks import backends as bench_backends
-from mmqp.benchmarks.backends import TOLERANCES, _accuracy, backend_names
+from mmqp.benchmarks.backends import (
+    FEASIBILITY_MARGIN,
+    TOLERANCES,
+    _accuracy,
+    backend_names,
+    well_posed,
+)
 from mmqp.benchmarks.common import interleaved, quiet_stdout, timing_stats
 from mmqp.benchmarks.stages import RATIOS, TARGETS, _count_fallbacks, stage_controllers
 from mmqp.benchmarks.states import real_run_states, require_completed
@@ -29,7 +35,7 @@ from mmqp.benchmarks.tables import CSV_FIELDS, write_bench
 
 from mmqp.cli import main
 from mmqp.errors import ConfigError
-from mmqp.resolve import PseudoInverse
+from mmqp.resolve import Bounds, PseudoInverse
 from mmqp.resolve.qp import NATIVE_BACKENDS as QP_NATIVE
 from mmqp.resolve.qp import WeightedQP
 from mmqp.scenario import Scenario
@@ -436,3 +442,30 @@ def test_the_docs_generator_fills_its_block():
     new = gen.render(text, report)
     assert "old" not in new and "`mmqp bench` on X (2 CPUs), 2026-01-01." in new
     assert new.endswith("<!-- end bench -->\nafter\n") and gen.render(new, report) == new
+
+
+# ---------------------------------------------------------------------- the bound set
+def _thin_problem():
+    """The TIAGo bound-active problem (task ×2) whose feasible set is 3.2e-5 thin."""
+    data = json.loads((ROOT / "tests" / "data" / "thin_qp.json").read_text())
+    J, b = np.array(data["A"]), np.array(data["b"])
+    v0 = -np.array(data["q"])  # W = I: ½‖v − v0‖² has q = −v0
+    return J, b, v0, np.array(data["lb"]), np.array(data["ub"]), np.array(data["daqp"])
+
+
+def test_bound_set_leaves_out_problems_thinner_than_the_margin():
+
+    J, b, v0, lb, ub, ref = _thin_problem()
+    qp = WeightedQP()
+    v = qp.solve(J, b, v0, Bounds(lb, ub)).v  # feasible, and daqp solves it
+    assert np.abs(v - ref).max() < 1e-12
+    assert np.abs(J @ v - b).max() < 1e-12
+    assert not well_posed(qp, J, b, v0, Bounds(lb, ub))
+    # the same problem with its box widened by the margin on every side is kept
+    wide = Bounds(lb - FEASIBILITY_MARGIN, ub + FEASIBILITY_MARGIN)
+    assert well_posed(qp, J, b, v0, wide)
+    # and OSQP solves that one, natively and through qpsolvers, within the README's 1e-7
+    ref = qp.solve(J, b, v0, wide).v
+    for native in (True, False):
+        v = WeightedQP(backend="osqp", native=native).solve(J, b, v0, wide).v
+        assert np.abs(v - ref).max() < 1e-7
