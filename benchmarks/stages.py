@@ -103,16 +103,29 @@ def stage_controllers(states: BenchStates) -> dict[str, KinematicController]:
     Both follow the states' path with the states' scenario; ``pinv`` resolves with
     eq. (11) (the paper's law, saturated into the velocity and position limits),
     ``qp`` with the QP mirror under all three bound families and the slack retry.
+    Each has its own resolver and speed law but the states' robot, path and
+    secondary objective, as the resolver-tick stages they are compared with: in
+    the interleaved order a stage with private copies of those would pay for
+    their cold caches, not for its own work.
     """
     scenario = states.sim.scenario.replace(plant="kinematic")
-    return {
-        "pinv": build(
-            scenario.replace(resolver="pinv", limits=DEFAULT_LIMITS, fallback="raise")
-        ).controller,
-        "qp": build(
-            scenario.replace(resolver="qp", limits=LIMIT_FAMILIES, fallback="slack")
-        ).controller,
-    }
+    sim = states.sim
+    controllers = {}
+    for name, resolver, limits, fallback in (
+        ("pinv", "pinv", DEFAULT_LIMITS, "raise"),
+        ("qp", "qp", LIMIT_FAMILIES, "slack"),
+    ):
+        built = build(
+            scenario.replace(resolver=resolver, limits=limits, fallback=fallback),
+            robot=sim.robot,
+            path=sim.controller.path,
+        ).controller
+        controllers[name] = KinematicController(
+            sim.robot, sim.controller.path, built.speed_law, sim.controller.secondary,
+            built.resolver, T0=built.T0, gains=built.gains, limits=built.limits,
+            ahead=built.ahead, behind=built.behind, lost=built.lost,
+        )  # fmt: skip
+    return controllers
 
 
 class _Stage(NamedTuple):

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .checks import check_number, reject
+from .checks import accepted_number, check_number, reject
 from .resolve import Bounds
 
 if TYPE_CHECKING:
@@ -106,21 +106,26 @@ def task_reference(
     return v_d * tangent + error_weights(W_m, error) * error / T0
 
 
-def _task_reference(
-    v_d: float, tangent: np.ndarray, error: np.ndarray, W_m: np.ndarray, T0: float
-) -> np.ndarray:
-    """:func:`task_reference` in scalar arithmetic (the same operations, bit for bit).
+def _compiled_tick(path: Path, gains: np.ndarray) -> tuple | None:
+    """What :meth:`KinematicController._reference` hands the compiled tick, or None.
 
-    Three components are too few for NumPy: its dozen (3,) operations cost more
-    than the arithmetic.
+    None when ``path`` is not a :class:`~mmqp.path.Path` or redefines
+    ``nearest_sample`` (its own search is then called every tick).
     """
-    (tx, ty, tz), (ex, ey, ez), (wx, wy, wz) = tangent.tolist(), error.tolist(), W_m.tolist()
-    return np.array(
-        (
-            v_d * tx + wx / (1.0 + abs(ex)) * ex / T0,
-            v_d * ty + wy / (1.0 + abs(ey)) * ey / T0,
-            v_d * tz + wz / (1.0 + abs(ez)) * ez / T0,
-        )
+    from .path import Path, PathSample  # numba: loaded with the path, not the registries
+    from .path_sample import TICK_SLOTS, tick_sample, tick_table
+
+    if not isinstance(path, Path) or type(path).nearest_sample is not Path.nearest_sample:
+        return None
+    arrays = path.kernel_arrays
+    table = tick_table(*arrays)
+    return (
+        tick_sample,
+        table,
+        arrays[2].shape[0],
+        tuple(gains.tolist()),
+        np.empty(TICK_SLOTS),
+        (PathSample),
     )
 
 
@@ -200,12 +205,46 @@ class KinematicController:
         self.resolver = resolver
         self.T0 = float(T0)
         self.gains = check_gains(gains)
+        self.gains.flags.writeable = False  # the compiled tick reads them as numbers
         self.limits = limits
         self.ahead = float(ahead)
         self.behind = float(behind)
         self._fill: tuple[Limits, float, TickBounds] | None = None  # limits prepared for T0
         self.lost = float(lost)
         self._global: GlobalSearch | None = None  # built on the first re-search
+        self._tick = _compiled_tick(path, self.gains)
+
+    def _reference(
+        self, h: np.ndarray, s_prev: float
+    ) -> tuple[PathSample, float, tuple[float, float, float]]:
+        """The window's nearest sample, |h̃|² [m²] and the error term W(h̃)·h̃ / T0 [m/s].
+
+        One compiled call (:func:`mmqp.path_sample.tick_sample`) when the path's
+        search is :class:`~mmqp.path.Path`'s own; a subclass that redefines
+        ``nearest_sample`` is called instead, the rest in NumPy.
+        """
+        s_prev = float(s_prev)
+        if not math.isfinite(s_prev):
+            raise reject("s_prev", s_prev, accepted_number(unit="m"))
+        if self._tick is None:
+            sample = self.path.nearest_sample(h, s_prev, ahead=self.ahead, behind=self.behind)
+            error = sample.point - h
+            term = error_weights(self.gains, error) * error / self.T0
+            return sample, float(error @ error), tuple(term.tolist())
+        kernel, table, n_seg, gains, out, path_sample = self._tick
+        path = self.path
+        kernel(
+            table, n_seg, path.closed, path.length, h, s_prev, self.ahead, self.behind,
+            gains, self.T0, out,
+        )  # fmt: skip
+        s, lap, px, py, pz, tx, ty, tz, cv, cv_xy, zeta, zeta_xy, d2, e2, *term = out.tolist()
+        if not math.isfinite(d2):
+            raise reject("h", np.asarray(h).tolist(), "a (3,) finite point x, y, z [m]")
+        sample = path_sample(
+            s, np.array((px, py, pz)), np.array((tx, ty, tz)), cv, cv_xy, int(zeta),
+            int(zeta_xy), int(lap),
+        )  # fmt: skip
+        return sample, e2, tuple(term)
 
     def _tick_bounds(
         self, q: np.ndarray, v_prev: np.ndarray | None, m: int, n: int
@@ -253,15 +292,17 @@ class KinematicController:
             v_prev: (n,) previous command (for acceleration limits), None at rest.
         """
         h, J = self.robot.kinematics(q)
-        sample = self.path.nearest_sample(h, s_prev, ahead=self.ahead, behind=self.behind)
+        sample, e2, (cx, cy, cz) = self._reference(h, s_prev)
         s_d = sample.s
-        error = sample.point - h
-        if float(error @ error) > self.lost * self.lost:
-            s_d, sample, error = self._research(h, s_prev, s_d, sample, error)
+        if e2 > self.lost * self.lost:
+            error = sample.point - h
+            s_d, sample, error = self._research(h, float(s_prev), s_d, sample, error)
+            (cx, cy, cz) = (error_weights(self.gains, error) * error / self.T0).tolist()
         v_d = self.speed_law.at(s_d, sample.curvature)
         if not self.path.closed:  # approach an open end without overshoot: land on it
             v_d = min(v_d, max(self.path.length - s_d, 0.0) / self.T0)
-        b = _task_reference(v_d, sample.tangent, error, self.gains, self.T0)
+        tx, ty, tz = sample.tangent.tolist()  # eq. (7), the operations of task_reference
+        b = np.array((v_d * tx + cx, v_d * ty + cy, v_d * tz + cz))
         v0 = self.secondary(self.robot, q, J, sample)
         resolution = self.resolver.solve(J, b, v0, self._tick_bounds(q, v_prev, *J.shape))
         return Tick(h, J, s_d, sample, v_d, b, v0, resolution)

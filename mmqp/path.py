@@ -339,6 +339,15 @@ class Path:
         return self._ref_axis
 
     @property
+    def kernel_arrays(self) -> tuple[NDArray[Any], ...]:
+        """The read-only per-node arrays the compiled kernels take (:mod:`mmqp.path_sample`).
+
+        Points, node arc lengths, chord lengths, tangents, Γ_xyz, Γ_xy, ζ_xyz,
+        ζ_xy, in the kernels' argument order.
+        """
+        return self._arrays
+
+    @property
     def s(self) -> NDArray[np.float64]:
         """(N,) cumulative chord length at each point [m]; ``s[0] = 0``."""
         return self._s

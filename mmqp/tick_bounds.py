@@ -7,8 +7,10 @@ by T0 and the acceleration steps a_max·T0 are kept as Python floats, and
 loop over the n components, writing lower and upper straight into the caller's
 (n,) arrays (e.g. the box of a QP workspace: no intermediate arrays). The rules
 (position widened to contain 0, acceleration yielding to the other two) are the
-module docstring of :mod:`mmqp.limits`; :func:`intersect` is the one
-implementation both use, so the two give the same floats.
+module docstring of :mod:`mmqp.limits`; :func:`intersect` is their
+implementation for :meth:`~mmqp.limits.Limits.bounds`, and
+:func:`mmqp.tick_bounds_kernel.fill_bounds` its compiled twin for
+:meth:`TickBounds.fill` (the same operations, so the same floats; tested).
 """
 
 from __future__ import annotations
@@ -94,7 +96,10 @@ class TickBounds:
         T0: Control period [s] (> 0, checked by the caller).
     """
 
-    __slots__ = ("T0", "_acceleration", "_arm_q", "_limits", "_nq", "_position", "n")
+    __slots__ = (
+        "T0", "_acceleration", "_arm_q", "_kernel", "_limits", "_nq", "_position", "_table",
+        "_zeros", "n",
+    )  # fmt: skip
 
     def __init__(
         self,
@@ -121,6 +126,13 @@ class TickBounds:
             q_max[PLATFORM:] = arm_range[1].tolist()
         step = inf if accel_step is None else accel_step.tolist()
         self._limits = tuple(zip(speed, q_min, q_max, step, strict=True))
+        self._table = np.array(self._limits, dtype=float).reshape(n, 4)
+        self._table.flags.writeable = False
+        self._zeros = np.zeros(n)
+        self._zeros.flags.writeable = False
+        from .tick_bounds_kernel import fill_bounds  # numba: loaded when bounds are derived
+
+        self._kernel = fill_bounds
 
     def fill(
         self,
@@ -140,11 +152,27 @@ class TickBounds:
         Raises:
             ParameterError: q or v_prev has the wrong shape or a non-finite entry.
         """
-        x = self._arm_positions(q) if self._position else [0.0] * self.n
-        v = self._previous(v_prev) if self._acceleration else [0.0] * self.n
-        lo, hi = intersect(self._limits, x, v, self.T0)
-        lower[:] = lo
-        upper[:] = hi
+        position = self._position
+        if position:
+            if not isinstance(q, np.ndarray):
+                q = np.asarray(q, dtype=float)
+            if q.shape != (self._nq,):
+                raise ParameterError(
+                    f"q has shape {q.shape}; accepted: a ({self._nq},) configuration"
+                )
+        else:
+            q = self._zeros  # not read
+        v = self._zeros
+        if self._acceleration and v_prev is not None:
+            v = v_prev if isinstance(v_prev, np.ndarray) else np.asarray(v_prev, dtype=float)
+            if v.shape != (self.n,):
+                self._previous(v)  # raises, with the message of the plain path
+        if not self._kernel(
+            self._table, self._arm_q, PLATFORM, q, position, v, self.T0, lower, upper
+        ):
+            if position:
+                self._arm_positions(q)  # raises, naming the arm's values
+            self._previous(v)  # or this one, naming v_prev's
 
     def _arm_positions(self, q: np.ndarray) -> list[float]:
         """Return [0, 0, *q_arm] (n,) after checking q's shape and the arm's finiteness."""

@@ -292,3 +292,43 @@ def test_compiled_search_gives_the_runs_of_the_plain_search(paper, which):
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-9, err_msg=name)
         else:
             assert np.array_equal(x, y), name
+
+
+class SearchedPath(Path):
+    """Path's own search, redefined: the controller then takes its generic (NumPy) route."""
+
+    __slots__ = ()
+
+    def nearest_sample(self, h, s_prev, *, ahead, behind):
+        return Path.nearest_sample(self, h, s_prev, ahead=ahead, behind=behind)
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_compiled_tick_reference_equals_the_numpy_route(paper, closed):
+    """tick_sample (search, sample, eq. 7's error term) gives the bits of the generic route."""
+    points = (figure_eight() if closed else open_wave()).points
+    fused_path = Path.from_points(points, closed=closed)
+    plain_path = SearchedPath.from_points(points, closed=closed)
+    sim = build(Scenario(distance=1.0, plant="kinematic"), robot=paper, path=fused_path)
+    c = sim.controller
+    fused = KinematicController(
+        paper, fused_path, c.speed_law, c.secondary, c.resolver, c.T0, (0.3, 0.6, 0.9)
+    )
+    plain = KinematicController(
+        paper, plain_path, c.speed_law, c.secondary, c.resolver, c.T0, (0.3, 0.6, 0.9)
+    )
+    assert fused._tick is not None and plain._tick is None
+    rng = np.random.default_rng(7)
+    L = fused_path.length
+    for _ in range(300):
+        s_prev = float(rng.uniform(-0.2 * L, 2.2 * L))
+        h = fused_path.sample(s_prev).point + rng.normal(scale=0.05, size=3)
+        a, b = fused._reference(h, s_prev), plain._reference(h, s_prev)
+        assert a[2] == b[2]  # W(h̃)·h̃ / T0, bit for bit
+        assert a[1] == pytest.approx(b[1], rel=1e-15)  # |h̃|²: NumPy's dot sums otherwise
+        for x, y in zip(a[0], b[0], strict=True):
+            assert np.array_equal(x, y)
+    with pytest.raises(ParameterError, match="finite"):
+        fused._reference(np.array([np.nan, 0.0, 0.0]), 0.0)
+    with pytest.raises(ParameterError, match="s_prev"):
+        fused._reference(h, math.nan)

@@ -76,3 +76,23 @@ def test_bounds_filled_into_the_qp_workspace_give_the_copied_answer(robot):
         c = copied.solve(J, b, v0, limits.bounds(robot, q, v_prev, 0.05))
         assert np.array_equal(a.v, c.v) and np.array_equal(a.active, c.active)
         assert a.status == c.status
+
+
+def test_fill_rejects_non_finite_or_misshapen_input_in_one_line(robot):
+    import pytest
+
+    from mmqp.errors import ParameterError
+
+    tick = Limits.for_robot(robot).for_tick(robot, 0.05)
+    q = robot.configuration(0.0, 0.0, 0.0, 0.5 * (robot.arm_lower + robot.arm_upper))
+    lower, upper = np.empty(robot.n), np.empty(robot.n)
+    bad_q = q.copy()
+    bad_q[robot.arm_q_index[-1]] = math.nan
+    with pytest.raises(ParameterError, match=r"arm joint positions .* must be finite"):
+        tick.fill(bad_q, None, lower, upper)
+    with pytest.raises(ParameterError, match=r"v_prev = .* is not accepted; every entry"):
+        tick.fill(q, np.full(robot.n, math.inf), lower, upper)
+    with pytest.raises(ParameterError, match=r"v_prev has shape \(3,\)"):
+        tick.fill(q, np.zeros(3), lower, upper)
+    with pytest.raises(ParameterError, match=r"q has shape \(2,\)"):
+        tick.fill(np.zeros(2), None, lower, upper)
