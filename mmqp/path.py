@@ -340,11 +340,7 @@ class Path:
 
     @property
     def kernel_arrays(self) -> tuple[NDArray[Any], ...]:
-        """The read-only per-node arrays the compiled kernels take (:mod:`mmqp.path_sample`).
-
-        Points, node arc lengths, chord lengths, tangents, Γ_xyz, Γ_xy, ζ_xyz,
-        ζ_xy, in the kernels' argument order.
-        """
+        """The per-node arrays of the compiled kernels (:mod:`mmqp.path_sample`), in order."""
         return self._arrays
 
     @property
