@@ -87,6 +87,20 @@ def _backend_table(report: dict) -> list[str]:
             f"{_f(r['max_eq_residual'], '.1e'):>9} {_f(r['max_bound_violation'], '.1e'):>10} "
             f"{r['failures']:>5} {'yes' if r['correct'] else 'NO':>4}"
         )
+    return lines + _thin_notes(report.get("robots", {}))
+
+
+def _thin_notes(robots: dict) -> list[str]:
+    """One line per robot whose bound set left out problems feasible by too thin a margin."""
+    lines = []
+    for robot, entry in robots.items():
+        backends = entry.get("backends", {})
+        if backends.get("thin_left_out"):
+            lines.append(
+                f"{robot}: {backends['thin_left_out']} bound-active problems left out of the "
+                f"bound set, feasible by less than {backends['feasibility_margin']:g} "
+                "(benchmarks/backends.py: FEASIBILITY_MARGIN)"
+            )
     return lines
 
 
@@ -337,7 +351,8 @@ def _md_backends(robots: dict) -> list[str]:
     head = ["robot", "backend", "native µs (free)", "native µs (bound)",
             "qpsolvers µs (free)", "qpsolvers µs (bound)", "max err",
             "eq. residual", "bound violation", "failures"]  # fmt: skip
-    return [*_md_table(head, rows), ""]
+    notes = _thin_notes(robots)
+    return [*_md_table(head, rows), "", *([*notes, ""] if notes else [])]
 
 
 def _md_pink(robots: dict) -> list[str]:

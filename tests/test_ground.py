@@ -212,3 +212,33 @@ def test_shear_factor_is_smooth_through_its_series_switch():
 def test_bad_slip_stiffness_is_one_line(bad):
     with pytest.raises(ParameterError, match=r"^slip_stiffness = .* is not accepted; accepted"):
         PlantOptions(slip_stiffness=bad)
+
+
+@pytest.mark.parametrize("model", ["none", "kozlowski", "slip", "combined-slip"])
+def test_compiled_ground_power_equals_the_numpy_expressions(paper, table, model):
+    """assembly.ground_power against rolling + moment·yaw_factor·ω in NumPy, per step."""
+    from mmqp.plant.assembly import GROUND_MODEL_CODES, ground_power
+    from mmqp.plant.drive import YAW
+    from mmqp.plant.ground import _SERIES_BELOW, _combined_constants, yaw_smoothing
+
+    drive = drive_for(paper, table, ground=model)
+    ground = ground_forces(drive, uneven_loads(drive))
+    rng = np.random.default_rng(3)
+    n = drive.A.shape[0]
+    # speeds from rest (the series branch of φ(a)/a) to fast turns, one step a row
+    v = np.vstack([np.zeros(n), rng.normal(scale=1e-4, size=(3, n)), rng.normal(size=(60, n))])
+    omega = v @ drive.A.T
+    fs = 0.05
+    rolling = (np.tanh(omega / fs) * omega) @ ground.rolling
+    yaw_rate = omega @ drive.A_inv[YAW]
+    factor = yaw_factor(drive, ground, omega @ drive.A_inv[0], yaw_rate)
+    expected = rolling + ground.moment * factor * yaw_rate
+    kr, half, eps2, _, _ = _combined_constants(drive)
+    constants = (yaw_smoothing(drive), kr, half, eps2, ground.left_share, _SERIES_BELOW)
+    out = np.full(len(omega), np.nan)
+    ground_power(
+        omega, ground.rolling, float(ground.moment), drive.A_inv[0], drive.A_inv[YAW], fs,
+        GROUND_MODEL_CODES[model], constants, out,
+    )  # fmt: skip
+    np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12)
+    assert model == "none" or np.abs(expected).max() > 1.0  # a test that can fail

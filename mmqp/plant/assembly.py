@@ -11,7 +11,10 @@ so each is one call:
   (the equations are in :meth:`mmqp.plant.Plant._segment`'s docstring);
 * :func:`base_arc`: the base's exact arcs over a segment (:func:`mmqp.plant.stepping.advance`);
 * :func:`period_records`: each internal step's acceleration, mid speed, motor friction
-  and load torque (:class:`mmqp.plant.PlantStep`).
+  and load torque (:class:`mmqp.plant.PlantStep`);
+* :func:`ground_power`: the power the ground forces dissipate at each step's mid
+  speed (:meth:`mmqp.plant.Plant._ground_power`: rolling resistance and the yaw
+  moment through :func:`mmqp.plant.ground.yaw_factor`, the same expressions).
 
 Compiled on first use and cached on disk (``cache=True``).
 """
@@ -21,7 +24,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["base_arc", "period_records", "segment_matrix"]
+__all__ = ["GROUND_MODEL_CODES", "base_arc", "ground_power", "period_records", "segment_matrix"]
+
+#: :func:`ground_power`'s code of each ground model's yaw factor: none, tanh, combined slip.
+GROUND_MODEL_CODES = {"none": 0, "kozlowski": 1, "slip": 1, "combined-slip": 2}
 
 #: Index of ω in v = [u, ω, q̇_arm] (:data:`mmqp.plant.drive.YAW`).
 _YAW = 1
@@ -183,3 +189,65 @@ def period_records(
             middle[j, c] = m
             friction[j, c] = f
             load[j, c] = tau_m[j, c] - J[c] * a - f
+
+
+@njit(cache=True, nogil=True)
+def _shear(a: float, small: float) -> float:  # pragma: no cover  (compiled)
+    """φ(a)/a of :func:`mmqp.plant.ground.shear_factor`, for one a ≥ 0."""
+    if a < small:
+        return 0.5 - a / 6.0 + a * a / 24.0
+    return (a + np.expm1(-a)) / (a * a)
+
+
+@njit(cache=True, nogil=True)
+def ground_power(
+    middle: np.ndarray,
+    rolling: np.ndarray,
+    moment: float,
+    a_u: np.ndarray,
+    a_w: np.ndarray,
+    friction_speed: float,
+    model: int,
+    constants: tuple[float, float, float, float, float, float],
+    out: np.ndarray,
+) -> None:  # pragma: no cover  (compiled)
+    """Fill out (k,) with the ground's power [W] at the (k, n) mid speeds ``middle``.
+
+    P = Σ tanh(ω/ω_ε)·ω·rolling + moment·f(u, ω_z)·ω_z, u = A⁻¹[u] ω and ω_z =
+    A⁻¹[ω] ω, f the ground model's yaw factor (:func:`mmqp.plant.ground.yaw_factor`).
+
+    Args:
+        middle: (k, n) output speeds [rad/s].
+        rolling: (n,) rolling-resistance torque of each output [N·m].
+        moment: Largest yaw moment of the ground [N·m].
+        a_u: (n,) row of A⁻¹ giving the forward speed u [m/s].
+        a_w: (n,) row of A⁻¹ giving the yaw rate [rad/s].
+        friction_speed: Motor friction smoothing speed ω_ε [rad/s].
+        model: :data:`GROUND_MODEL_CODES` of the ground model.
+        constants: (yaw smoothing speed [rad/s], κ ρ, χ B/2 [m], v_ε² [m²/s²], left
+            load share, series threshold of φ(a)/a).
+        out: (k,) written.
+    """
+    smoothing, kr, half, eps2, share, small = constants
+    k, n = middle.shape
+    for j in range(k):
+        roll = 0.0
+        u = 0.0
+        w = 0.0
+        for c in range(n):
+            m = middle[j, c]
+            roll += np.tanh(m / friction_speed) * m * rolling[c]
+            u += m * a_u[c]
+            w += m * a_w[c]
+        if model == 0:
+            factor = 0.0
+        elif model == 1:
+            factor = np.tanh(w / smoothing)
+        else:
+            spin = kr * abs(w)
+            speed = np.sqrt((u - half * w) ** 2 + eps2)
+            left = kr * _shear(spin / speed, small) / speed
+            speed = np.sqrt((u + half * w) ** 2 + eps2)
+            right = kr * _shear(spin / speed, small) / speed
+            factor = w * (share * left + (1.0 - share) * right)
+        out[j] = roll + moment * factor * w

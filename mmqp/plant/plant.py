@@ -74,9 +74,18 @@ import pinocchio as pin
 from ..actuators import ActuatorTable, load_actuator_table
 from ..checks import check_number, reject
 from ..errors import SimulationError
-from .assembly import period_records, segment_matrix
+from .assembly import GROUND_MODEL_CODES, ground_power, period_records, segment_matrix
 from .drive import YAW, build_drive
-from .ground import GroundForces, com_in_base, ground_forces, wheel_loads, yaw_factor
+from .ground import (
+    _SERIES_BELOW,
+    GroundForces,
+    _combined_constants,
+    com_in_base,
+    ground_forces,
+    wheel_loads,
+    yaw_factor,
+    yaw_smoothing,
+)
 from .options import PlantOptions
 from .stepping import (
     Segment,
@@ -511,7 +520,7 @@ class Plant:
             alpha, middle, friction, load,
         )  # fmt: skip
         for start, stop, ground in grounds:
-            log.ground_power[start:stop] = self._ground_power(ground, middle[start:stop])
+            self._ground_power(ground, middle[start:stop], log.ground_power[start:stop])
         if saturated:
             before = np.vstack((omega_start[None, :], after[:-1]))
             lo, hi = self._bounds(before)
@@ -544,13 +553,20 @@ class Plant:
             ground_power=log.ground_power,
         )
 
-    def _ground_power(self, ground: GroundForces, omega: np.ndarray) -> np.ndarray:
-        """(k,) power [W] the ground forces dissipate at the (k, n_act) output speeds."""
-        rolling = (np.tanh(omega / self.options.friction_speed) * omega) @ ground.rolling
+    def _ground_power(self, ground: GroundForces, omega: np.ndarray, out: np.ndarray) -> None:
+        """Write into out (k,) the power [W] the ground dissipates at the (k, n_act) speeds.
+
+        One compiled call (:func:`~mmqp.plant.assembly.ground_power`): the NumPy
+        expressions of :func:`~mmqp.plant.ground.yaw_factor` and the rolling
+        resistance, summed in another order (a few ulps).
+        """
         d = self._drive
-        yaw_rate = omega @ d.A_inv[YAW]
-        factor = yaw_factor(d, ground, omega @ d.A_inv[0], yaw_rate)
-        return rolling + ground.moment * factor * yaw_rate
+        smoothing, (kr, half, eps2, _, _) = yaw_smoothing(d), _combined_constants(d)
+        ground_power(
+            omega, ground.rolling, float(ground.moment), d.A_inv[0], d.A_inv[YAW],
+            self.options.friction_speed, GROUND_MODEL_CODES[d.options.ground],
+            (smoothing, kr, half, eps2, float(ground.left_share), _SERIES_BELOW), out,
+        )  # fmt: skip
 
 
 def _where(robot: Robot) -> str:
