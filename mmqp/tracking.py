@@ -125,10 +125,10 @@ class DynamicTracking:
     def advance(self, q: np.ndarray, v: np.ndarray, v_c: np.ndarray) -> Advance:
         """Follow v_c for T0 through compensation, the loops and the plant; meter it."""
         v_ref = self.compensator(q, v, v_c)
-        if not np.all(np.isfinite(v_ref)):
+        if not np.isfinite(v_ref).all():
             raise SimulationError(f"the velocity reference is not finite ({v_ref.tolist()})")
         step = self.plant.step(v_ref, self.T0)  # raises SimulationError if it diverges
-        if not (np.all(np.isfinite(step.v)) and np.all(np.isfinite(step.tau))):
+        if not (np.isfinite(step.v).all() and np.isfinite(step.tau).all()):
             raise SimulationError("the plant's state went non-finite")
         try:
             power = self.meter.add_tick(step.tau, step.omega, step.alpha, self._dt)

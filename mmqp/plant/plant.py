@@ -405,7 +405,7 @@ class Plant:
         v_ref = np.asarray(v_ref, dtype=float)
         if v_ref.shape != (n,):
             raise reject("v_ref.shape", v_ref.shape, f"({n},)")
-        if not np.all(np.isfinite(v_ref)):
+        if not np.isfinite(v_ref).all():
             raise SimulationError(
                 f"v_ref = {v_ref.tolist()} is not finite at internal step {self._steps} "
                 f"(t = {self.t:.4f} s); the plant stopped there"
