@@ -454,9 +454,9 @@ class Path:
     ) -> PathSample:
         """The sample at the nearest point: ``sample(nearest(h, s_prev, ...))`` in one call.
 
-        The controller's call (one crossing into compiled code a tick); the
-        arguments, result and errors are those of :meth:`nearest` and
-        :meth:`sample`.
+        One compiled call (the controller calls :func:`~mmqp.path_sample.tick_sample`
+        unless a subclass redefines this); arguments, result and errors are those
+        of :meth:`nearest` and :meth:`sample`.
 
         Args:
             h: (3,) point to project [m].

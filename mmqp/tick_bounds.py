@@ -2,8 +2,8 @@
 
 :class:`TickBounds` is :meth:`mmqp.limits.Limits.bounds` prepared once for one
 robot and one control period: the velocity box, the arm's joint ranges divided
-by T0 and the acceleration steps a_max·T0 are kept as Python floats, and
-:meth:`TickBounds.fill` intersects the families of one tick in a single scalar
+by T0 and the acceleration steps a_max·T0 are kept in an (n, 4) table, and
+:meth:`TickBounds.fill` intersects the families of one tick in a single compiled
 loop over the n components, writing lower and upper straight into the caller's
 (n,) arrays (e.g. the box of a QP workspace: no intermediate arrays). The rules
 (position widened to contain 0, acceleration yielding to the other two) are the

@@ -46,6 +46,15 @@ Backend settings (:data:`BACKEND_SETTINGS`, overridable per key with
   first ticks of the run, starting from rest, took up to 30 400 (cold) and more
   when warm-started from a distant state: at 20 000 one to five of them failed,
   at 50 000 none. The cap only costs time on such problems.
+  Nearly empty feasible sets: one of those TIAGo problems is feasible by only
+  3.2e-5 (the largest uniform margin of its box around J v = b, a linear
+  programme), below OSQP's ``eps_prim_inf`` of 1e-4. OSQP returned "primal
+  infeasible inaccurate"; with ``eps_prim_inf`` down to 1e-8, rho from 0.1 to
+  1e5 (fixed or adaptive), sigma up to 1, alpha from 1 to 1.9, scaling off or
+  20, looser eps, or the equality eliminated, it ended at ``max_iter``, still
+  3e-3 from daqp's solution after 10⁶ iterations. ADMM is too slow on so thin a
+  set and no setting fixes it; use an active-set backend where ticks can be
+  that tight (``mmqp bench`` leaves such problems out of its bound set).
 * proxqp: ``eps_abs = 1e-10, eps_rel = 0`` (its default 1e-5 left up to 5e-5
   with no bound active, 2e-4 with bounds active; these ≤ 8e-9).
 * piqp: ``eps_abs``, ``eps_rel`` and the duality-gap tolerances 1e-12;
