@@ -204,8 +204,8 @@ class KinematicController:
         self.secondary = secondary
         self.resolver = resolver
         self.T0 = float(T0)
-        self.gains = check_gains(gains)
-        self.gains.flags.writeable = False  # the compiled tick reads them as numbers
+        self.gains = check_gains(gains).copy()  # its own copy, read-only: the compiled
+        self.gains.flags.writeable = False  # tick holds the weights as numbers
         self.limits = limits
         self.ahead = float(ahead)
         self.behind = float(behind)

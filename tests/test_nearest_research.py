@@ -304,13 +304,12 @@ class SearchedPath(Path):
 
 
 @pytest.mark.parametrize("closed", [True, False])
-def test_compiled_tick_reference_equals_the_numpy_route(paper, closed):
+def test_compiled_tick_reference_equals_the_numpy_route(paper, eight_sim, closed):
     """tick_sample (search, sample, eq. 7's error term) gives the bits of the generic route."""
     points = (figure_eight() if closed else open_wave()).points
     fused_path = Path.from_points(points, closed=closed)
     plain_path = SearchedPath.from_points(points, closed=closed)
-    sim = build(Scenario(distance=1.0, plant="kinematic"), robot=paper, path=fused_path)
-    c = sim.controller
+    c = eight_sim.controller  # its speed law, secondary and resolver (not used by the search)
     fused = KinematicController(
         paper, fused_path, c.speed_law, c.secondary, c.resolver, c.T0, (0.3, 0.6, 0.9)
     )
