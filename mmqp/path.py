@@ -339,6 +339,11 @@ class Path:
         return self._ref_axis
 
     @property
+    def kernel_arrays(self) -> tuple[NDArray[Any], ...]:
+        """The per-node arrays of the compiled kernels (:mod:`mmqp.path_sample`), in order."""
+        return self._arrays
+
+    @property
     def s(self) -> NDArray[np.float64]:
         """(N,) cumulative chord length at each point [m]; ``s[0] = 0``."""
         return self._s
@@ -449,9 +454,9 @@ class Path:
     ) -> PathSample:
         """The sample at the nearest point: ``sample(nearest(h, s_prev, ...))`` in one call.
 
-        The controller's call (one crossing into compiled code a tick); the
-        arguments, result and errors are those of :meth:`nearest` and
-        :meth:`sample`.
+        One compiled call (the controller calls :func:`~mmqp.path_sample.tick_sample`
+        unless a subclass redefines this); arguments, result and errors are those
+        of :meth:`nearest` and :meth:`sample`.
 
         Args:
             h: (3,) point to project [m].
