@@ -25,7 +25,7 @@ from ..io import atomic_write, load_run, write_json
 from ..report_html import Figure, Section, Table, write_report
 from ..run import Run
 from ..scenario import Scenario
-from ..scopes import HEADLINE_SCOPE, scope_label
+from ..scopes import BUS, HEADLINE_SCOPE, SCOPES, scope_label
 from .compare_figures import (
     POWER_SMOOTHING,
     plot_breakdown,
@@ -33,17 +33,30 @@ from .compare_figures import (
     plot_error,
     plot_power,
 )
-from .compare_plan import REFERENCE_VARIANT, variant
+from .compare_plan import variant
 from .compare_run import CompareResult, CompareRow
+from .compare_savings import (
+    BASELINE_LABELS,
+    BASELINES,
+    FAIR_MAX_RATIO,
+    FAIR_RMS_RATIO,
+    GROUP_LABELS,
+    SAVING_GROUPS,
+)
 from .tabular import csv_text, text_table
 
 __all__ = [
+    "BOUND_COLUMN",
+    "BOUND_CSV_FIELDS",
     "COMPARE_FORMAT",
     "COMPARE_VERSION",
     "CSV_FIELDS",
+    "NO_INTERVALS",
     "TABLE_COLUMNS",
+    "breakdown_rows",
     "compare_csv",
     "compare_document",
+    "format_breakdown",
     "format_compare_table",
     "write_compare",
 ]
@@ -51,17 +64,32 @@ __all__ = [
 #: Identifies compare.json files.
 COMPARE_FORMAT = "mmqp-compare"
 
-#: Version of the compare.json layout.
-COMPARE_VERSION = 1
+#: Version of the compare.json layout (2: the baselines, fairness, breakdown, bounds).
+COMPARE_VERSION = 2
 
-#: Columns of the text table: (header, metric key, scale, format).
+#: What the table says when no interval was computed.
+NO_INTERVALS = (
+    "intervals: none computed (--uncertainty N or --uncertainty-quick samples the "
+    "estimated constants and gives each headline saving its 5-95 % interval)"
+)
+
+#: Columns of the text table: (header, metric key, scale, format). ``paper``: the saving
+#: against the path's paper-law cell, ``const``: against its best constant-speed pinv
+#: cell, each in the bus scope then the other scopes beside; ``pinv``: against the pinv
+#: cell of the same path and law (bus).
 TABLE_COLUMNS = (
     ("E [J]", "energy", 1.0, "{:.1f}"),
     ("J/m", "energy_per_metre", 1.0, "{:.2f}"),
-    ("saving bus", "saving", 100.0, "{:+.2f}%"),
-    ("servos", "saving:servos", 100.0, "{:+.2f}%"),
-    ("motion", "saving:motion", 100.0, "{:+.2f}%"),
-    ("readings", "saving:servo-readings", 100.0, "{:+.2f}%"),
+    ("paper bus", "paper:bus", 100.0, "{:+.2f}%"),
+    ("servos", "paper:servos", 100.0, "{:+.2f}%"),
+    ("motion", "paper:motion", 100.0, "{:+.2f}%"),
+    ("readings", "paper:servo-readings", 100.0, "{:+.2f}%"),
+    ("const bus", "constant:bus", 100.0, "{:+.2f}%"),
+    ("servos", "constant:servos", 100.0, "{:+.2f}%"),
+    ("motion", "constant:motion", 100.0, "{:+.2f}%"),
+    ("readings", "constant:servo-readings", 100.0, "{:+.2f}%"),
+    ("pinv bus", "saving", 100.0, "{:+.2f}%"),
+    ("fair", "fair", 1.0, "{}"),
     ("Q [A·s]", "charge", 1.0, "{:.2f}"),
     ("T [s]", "duration", 1.0, "{:.1f}"),
     ("RMS [mm]", "rms_error", 1e3, "{:.3f}"),
@@ -77,6 +105,9 @@ TABLE_COLUMNS = (
     ("p99 [µs]", "solve_time_p99", 1e6, "{:.1f}"),
 )
 
+#: The bound's column of the text table, after ``J/m`` (with bounds only).
+BOUND_COLUMN = ("E/bound", "bound:bus", 1.0, "{:.3f}")
+
 #: Leading columns of the text table (path, law, resolver), aligned left.
 _LABEL_COLUMNS = 3
 
@@ -85,6 +116,17 @@ CSV_FIELDS = (
     ("distance_m", "distance"),
     ("energy_J", "energy"),
     ("energy_per_metre_J_per_m", "energy_per_metre"),
+    *(
+        (f"saving_{scope.replace('-', '_')}_vs_{column}", f"{basis}:{scope}")
+        for basis, column in (("paper", "paper_law"), ("constant", "best_constant"))
+        for scope in SCOPES
+    ),
+    ("fair", "fair"),
+    *(
+        (f"saving_vs_{column}_{group}", f"group:{basis}:{group}")
+        for basis, column in (("paper", "paper_law"), ("constant", "best_constant"))
+        for group in SAVING_GROUPS
+    ),
     ("saving_vs_pinv", "saving"),
     ("saving_servos_vs_pinv", "saving:servos"),
     ("saving_motion_vs_pinv", "saving:motion"),
@@ -112,6 +154,11 @@ CSV_FIELDS = (
     ("ticks", "ticks"),
 )
 
+#: compare.csv's bound columns (with bounds only): energy per metre over the bound's.
+BOUND_CSV_FIELDS = tuple(
+    (f"energy_{scope.replace('-', '_')}_over_bound", f"bound:{scope}") for scope in SCOPES
+)
+
 #: Columns of compare.csv before and after the metrics.
 _CSV_HEAD = (
     "id", "path", "speed_law", "variant", "resolver", "weights", "limits", "robot", "plant",
@@ -123,13 +170,30 @@ _CSV_TAIL = ("wall_time_s", "run", "error")
 # --------------------------------------------------------------------------- the text table
 
 
+def _fair(row: CompareRow) -> str | None:
+    if row.fairness is None:
+        return None
+    return "; ".join(row.fairness) if row.fairness else "ok"
+
+
 def _metric(row: CompareRow, key: str) -> Any:
-    """A metric, ``saving``, ``saving:<scope>`` or ``scope:<scope>`` (energy [J])."""
+    """A metric, or one of the keys the tables add (see the cases)."""
     kind, _, scope = key.partition(":")
     if key == "saving":
         return row.saving
-    if kind == "saving" and scope:
-        return row.savings.get(scope)
+    if key == "fair":
+        return _fair(row)
+    if kind == "group":
+        basis, _, group = scope.partition(":")
+        return (row.breakdown.get(basis) or {}).get(group)
+    mappings = {
+        "saving": row.savings,
+        "paper": row.vs_paper,
+        "constant": row.vs_constant,
+        "bound": row.bound_ratio,
+    }
+    if kind in mappings and scope:
+        return mappings[kind].get(scope)
     if kind == "scope" and scope:
         return row.scope_energy(scope)
     return row.value(key)
@@ -139,42 +203,111 @@ def _cell_text(row: CompareRow, key: str, scale: float, fmt: str) -> str:
     value = _metric(row, key)
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "-"
-    return fmt.format(value * scale)
+    return fmt.format(value * scale if isinstance(value, (int, float)) else value)
+
+
+def _columns(result: CompareResult) -> tuple[tuple[str, str, float, str], ...]:
+    if not result.bounds:
+        return TABLE_COLUMNS
+    return (*TABLE_COLUMNS[:2], BOUND_COLUMN, *TABLE_COLUMNS[2:])
 
 
 def _table_rows(result: CompareResult) -> tuple[list[str], list[list[str]]]:
-    header = ["path", "law", "resolver", *(c[0] for c in TABLE_COLUMNS)]
+    columns = _columns(result)
+    header = ["path", "law", "resolver", *(c[0] for c in columns)]
     body = []
     for row in result.rows:
         cells = [row.cell.path, row.cell.speed_law, row.cell.variant]
         if row.status != "completed" and not row.metrics:
-            cells += ["failed"] + ["-"] * (len(TABLE_COLUMNS) - 1)
+            cells += ["failed"] + ["-"] * (len(columns) - 1)
         else:
-            cells += [_cell_text(row, key, scale, fmt) for _, key, scale, fmt in TABLE_COLUMNS]
+            cells += [_cell_text(row, key, scale, fmt) for _, key, scale, fmt in columns]
         body.append(cells)
     return header, body
+
+
+def breakdown_rows(result: CompareResult) -> tuple[list[str], list[list[str]]]:
+    """Return (header, rows): each cell's bus saving against the paper's law by group."""
+    header = ["path", "law", "resolver", "saving", *SAVING_GROUPS, "sum"]
+    body = []
+    for row in result.rows:
+        shares = row.breakdown.get("paper")
+        if not shares:
+            continue
+        total = sum(shares.values())
+        body.append(
+            [
+                row.cell.path,
+                row.cell.speed_law,
+                row.cell.variant,
+                _percent(row.vs_paper.get(BUS)),
+                *(_percent(shares[g]) for g in SAVING_GROUPS),
+                _percent(total),
+            ]
+        )
+    return header, body
+
+
+def _percent(value: float | None) -> str:
+    return "-" if value is None else f"{100 * value:+.2f}%"
 
 
 def _first(result: CompareResult) -> Scenario:
     return result.rows[0].cell.scenario if result.rows else Scenario()
 
 
-def format_compare_table(result: CompareResult) -> str:
-    """Return the matrix as an aligned text table, one block per path and speed law."""
-    header, body = _table_rows(result)
-    head, *lines = text_table([header, *body], left=_LABEL_COLUMNS)
+def _baseline_lines(result: CompareResult) -> list[str]:
+    lines = []
+    for basis in BASELINES:
+        cells = [f"{ids.get(basis) or '-'}" for ids in result.baselines.values()]
+        lines.append(f"{basis}: {BASELINE_LABELS[basis]}: {', '.join(cells)}")
+    return lines
+
+
+def _title(result: CompareResult) -> str:
     first = _first(result)
     title = (
         f"mmqp compare: {first.robot} robot, {first.plant} plant, {len(result.rows)} cells to "
-        f"{first.distance:g} m each, v_max {first.v_max:g} m/s; saving against "
-        f"{REFERENCE_VARIANT} on the same path and law, headline scope "
-        f"{scope_label(HEADLINE_SCOPE)}; servos, motion, readings: the same saving in "
-        "those scopes (docs/energy.md)"
+        f"{first.distance:g} m each, v_max {first.v_max:g} m/s. Savings (E_base − E)/E_base, "
+        f"headline scope {scope_label(HEADLINE_SCOPE)}, then servos, motion, readings: the "
+        "same saving in those scopes (docs/energy.md). paper: against the path's paper-law "
+        "cell; const: against its best constant-speed pinv cell; pinv bus: against pinv on "
+        f"the same path and law. fair: RMS error ≤ {FAIR_RMS_RATIO:g}× and max error ≤ "
+        f"{FAIR_MAX_RATIO:g}× the paper law's (else which is over)"
     )
+    if result.bounds:
+        title += "; E/bound: bus energy per metre over the path's lower bound's"
     if any(row.value("actuators") == "estimated" for row in result.rows):
         title += "; energies from ESTIMATED actuators (docs/own-robot.md)"
+    return title
+
+
+def format_breakdown(result: CompareResult) -> str:
+    """Return the breakdown table: where each bus saving against the paper's law comes from."""
+    header, body = breakdown_rows(result)
+    if not body:
+        return "breakdown: no saving against the paper's law to break down"
+    lines = text_table([header, *body], left=_LABEL_COLUMNS)
+    title = (
+        "where the bus saving against the paper's law comes from: each group's "
+        "(E_paper,g − E_g)/E_paper, adding up to the saving (sum)"
+    )
+    legend = [f"  {g}: {GROUP_LABELS[g]}" for g in SAVING_GROUPS]
+    return "\n".join([title, *legend, *lines])
+
+
+def format_compare_table(result: CompareResult, intervals: str | None = None) -> str:
+    """Return the matrix as an aligned text table, one block per path and speed law.
+
+    Args:
+        result: The matrix.
+        intervals: The intervals' text (:mod:`~mmqp.experiments.compare_intervals`), or
+            None: the table then says that no interval was computed.
+    """
+    header, body = _table_rows(result)
+    head, *lines = text_table([header, *body], left=_LABEL_COLUMNS)
     rule = "-" * len(head)
-    out = [title, rule, head, rule]
+    out = [_title(result), rule, head, rule]
     previous = None
     for row, line in zip(result.rows, lines, strict=True):
         group = (row.cell.path, row.cell.speed_law)
@@ -184,7 +317,10 @@ def format_compare_table(result: CompareResult) -> str:
         out.append(line)
     out.append(rule)
     out.append(f"wall time {result.wall_time:.1f} s on {result.workers}")
+    out += _baseline_lines(result)
     out += result.notes
+    out += ["", format_breakdown(result), ""]
+    out.append(intervals if intervals is not None else NO_INTERVALS)
     return "\n".join(out)
 
 
@@ -197,11 +333,12 @@ def _run_link(row: CompareRow, result: CompareResult) -> str | None:
 
 def compare_csv(result: CompareResult) -> str:
     """Return compare.csv: one line per cell, full-precision numbers, SI units in the names."""
+    fields = (*CSV_FIELDS, *BOUND_CSV_FIELDS) if result.bounds else CSV_FIELDS
     lines = []
     for row in result.rows:
         sc = row.cell.scenario
         cell = row.cell
-        values = [_metric(row, key) for _, key in CSV_FIELDS]
+        values = [_metric(row, key) for _, key in fields]
         lines.append(
             [
                 cell.id,
@@ -221,7 +358,7 @@ def compare_csv(result: CompareResult) -> str:
                 row.error or "",
             ]
         )
-    return csv_text([*_CSV_HEAD, *(c for c, _ in CSV_FIELDS), *_CSV_TAIL], lines)
+    return csv_text([*_CSV_HEAD, *(c for c, _ in fields), *_CSV_TAIL], lines)
 
 
 def compare_document(result: CompareResult) -> dict[str, Any]:
@@ -235,6 +372,22 @@ def compare_document(result: CompareResult) -> dict[str, Any]:
         "workers": result.workers,
         "wall_time_s": result.wall_time,
         "notes": list(result.notes),
+        "baselines": {
+            "definitions": dict(BASELINE_LABELS),
+            "cells": {path: dict(ids) for path, ids in result.baselines.items()},
+        },
+        "fairness": {"rms_ratio": FAIR_RMS_RATIO, "max_ratio": FAIR_MAX_RATIO},
+        "breakdown_groups": dict(GROUP_LABELS),
+        "bounds": [
+            {
+                "path": b.path,
+                "distance": b.distance,
+                "v_max": b.v_max,
+                "scopes": dict(b.scopes),
+                "run": str(b.folder),
+            }
+            for b in result.bounds
+        ],
         "cells": [
             {
                 "id": row.cell.id,
@@ -248,6 +401,11 @@ def compare_document(result: CompareResult) -> dict[str, Any]:
                 "saving": row.saving,
                 "saving_scope": HEADLINE_SCOPE,
                 "savings": dict(row.savings),
+                "savings_vs_paper_law": dict(row.vs_paper),
+                "savings_vs_best_constant": dict(row.vs_constant),
+                "breakdown": {b: dict(g) for b, g in row.breakdown.items()},
+                "fairness_flags": None if row.fairness is None else list(row.fairness),
+                "energy_over_bound": dict(row.bound_ratio) if result.bounds else None,
                 "run": _run_link(row, result),
                 "wall_time_s": row.wall_time,
                 "metrics": dict(row.metrics),

@@ -23,9 +23,11 @@ from ..scenario import Scenario
 from .keys import cell_key
 
 __all__ = [
+    "CONSTANT_SPEED_LAWS",
     "DEFAULT_DISTANCE",
     "MATRIX_LIMITS",
     "OPEN_PATH_MARGIN",
+    "PAPER_LAW",
     "PATHS",
     "QUICK_DISTANCE",
     "QUICK_PATHS",
@@ -36,6 +38,7 @@ __all__ = [
     "CompareCell",
     "Variant",
     "compare_plan",
+    "path_name",
     "variant",
 ]
 
@@ -77,7 +80,15 @@ VARIANT_NAMES = tuple(v.name for v in VARIANTS)
 REFERENCE_VARIANT = "pinv"
 
 #: Speed laws of the matrix.
-SPEED_LAWS = ("constant", "roc")
+SPEED_LAWS = ("constant", "roc", "energy")
+
+#: The paper's speed law: with :data:`REFERENCE_VARIANT` it is **the paper's law**, the
+#: baseline of every saving against the paper.
+PAPER_LAW = "roc"
+
+#: Speed laws that hold one speed along the whole path: the matrix's cells of
+#: :data:`REFERENCE_VARIANT` with one of them are the constant-speed baselines.
+CONSTANT_SPEED_LAWS = ("constant",)
 
 #: Paths of the matrix.
 PATHS = ("ellipse", "flower", "chair", "sine")
@@ -117,6 +128,16 @@ class CompareCell:
     def key(self) -> str:
         """The scenario's stable hash (:func:`mmqp.experiments.keys.cell_key`)."""
         return cell_key(self.scenario)
+
+    @property
+    def path_name(self) -> str:
+        """The path's name: the preset's, or a path file's stem."""
+        return path_name(self.path)
+
+
+def path_name(path: str) -> str:
+    """Return a path's name: a preset's own, or a path file's stem (``flat.csv`` → ``flat``)."""
+    return FilePath(path).stem if os.sep in path or "." in path else path
 
 
 def variant(name: str) -> Variant:
@@ -203,7 +224,7 @@ def compare_plan(
     _check_distance(paths, distance)
     cells = []
     for path in paths:
-        name = FilePath(path).stem if os.sep in path or "." in path else path
+        name = path_name(path)
         for law in speed_laws:
             for v in chosen:
                 scenario = base.replace(

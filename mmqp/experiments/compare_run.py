@@ -8,6 +8,11 @@ returns a :class:`CompareResult`: one :class:`CompareRow` per cell with its
 path and speed law, the versions, the machine and remarks on the pinv/QP agreement.
 The saving is computed in every meter scope (:mod:`mmqp.scopes`); ``saving`` is the
 headline scope's (:data:`mmqp.scopes.HEADLINE_SCOPE`).
+
+:func:`annotate` adds who saves energy (:mod:`~mmqp.experiments.compare_savings`): each
+row's saving against its path's paper-law cell and best constant-speed pinv cell, the
+fairness flags, the breakdown of both savings by group of meter terms and, with bounds
+(:mod:`~mmqp.experiments.compare_bounds`), the ratio to its path's lower bound.
 """
 
 from __future__ import annotations
@@ -24,10 +29,28 @@ from ..errors import ConfigError
 from ..provenance import machine, versions
 from ..scenario import Scenario
 from ..scopes import HEADLINE_SCOPE, SCOPES
+from .compare_bounds import Bound, bound_ratios, match_bound
 from .compare_plan import REFERENCE_VARIANT, CompareCell
+from .compare_savings import (
+    baselines_of,
+    fairness_flags,
+    relative_savings,
+    saving_breakdown,
+)
 from .runner import Task, run_cells, workers_label
 
-__all__ = ["RUNS_FOLDER", "CompareResult", "CompareRow", "row_of", "run_compare", "savings_of"]
+__all__ = [
+    "RUNS_FOLDER",
+    "CompareResult",
+    "CompareRow",
+    "annotate",
+    "drive_actuators",
+    "row_of",
+    "run_compare",
+    "savings_of",
+]
+
+_EMPTY: Mapping[str, Any] = MappingProxyType({})
 
 #: Folder of the cells' Runs inside the output folder.
 RUNS_FOLDER = "runs"
@@ -50,6 +73,15 @@ class CompareRow:
         wall_time: Wall time of the cell on its worker [s].
         savings: Scope of :data:`mmqp.scopes.SCOPES` → the same saving in that scope
             (None where ``saving`` is None).
+        vs_paper: Scope → (E_paper − E)/E_paper against the path's paper-law cell
+            (None where unknown; empty before :func:`annotate`).
+        vs_constant: Scope → the same against the path's best constant-speed pinv cell.
+        breakdown: Baseline (``paper``, ``constant``) → group of
+            :data:`~mmqp.experiments.compare_savings.SAVING_GROUPS` → its share of the
+            bus saving against that baseline (the shares add up to the saving).
+        fairness: Fairness flags against the paper law's errors: () fair, None unknown.
+        bound_ratio: Scope → energy per metre over the path's bound's (empty without
+            bounds; None in a scope without a bound).
     """
 
     cell: CompareCell
@@ -60,7 +92,12 @@ class CompareRow:
     saving: float | None
     run_dir: str | None
     wall_time: float
-    savings: Mapping[str, float | None] = field(default_factory=lambda: MappingProxyType({}))
+    savings: Mapping[str, float | None] = field(default_factory=lambda: _EMPTY)
+    vs_paper: Mapping[str, float | None] = field(default_factory=lambda: _EMPTY)
+    vs_constant: Mapping[str, float | None] = field(default_factory=lambda: _EMPTY)
+    breakdown: Mapping[str, Mapping[str, float]] = field(default_factory=lambda: _EMPTY)
+    fairness: tuple[str, ...] | None = None
+    bound_ratio: Mapping[str, float | None] = field(default_factory=lambda: _EMPTY)
 
     def scope_energy(self, scope: str) -> float | None:
         """Return the cell's energy in one scope [J] (None if not metered)."""
@@ -85,7 +122,9 @@ class CompareResult:
         machine: CPU count, processor, platform.
         workers: Worker processes used (or the scheduler's address).
         wall_time: Wall time of running the matrix [s].
-        notes: Remarks (pinv/QP agreement, failures).
+        notes: Remarks (pinv/QP agreement, failures, baselines, bounds).
+        baselines: Path → baseline (``paper``, ``constant``) → its cell id, or None.
+        bounds: The lower bounds given (``--bounds``), or ().
     """
 
     rows: tuple[CompareRow, ...]
@@ -96,6 +135,8 @@ class CompareResult:
     workers: str
     wall_time: float
     notes: tuple[str, ...]
+    baselines: Mapping[str, Mapping[str, str | None]] = field(default_factory=lambda: _EMPTY)
+    bounds: tuple[Bound, ...] = ()
 
     @property
     def failed(self) -> tuple[CompareRow, ...]:
@@ -120,6 +161,79 @@ def savings_of(rows: Sequence[CompareRow]) -> list[CompareRow]:
                     savings[scope] = (e_ref - energy) / e_ref
         out.append(replace(row, saving=savings[HEADLINE_SCOPE], savings=MappingProxyType(savings)))
     return out
+
+
+def drive_actuators(robot: str) -> frozenset[str]:
+    """Return the names of the robot's actuators with a drive role (none without a table)."""
+    from ..actuators import DRIVE_ROLES, load_actuator_table
+    from ..robot import robot_spec
+
+    spec = robot_spec(robot)
+    if spec.actuator_table is None:
+        return frozenset()
+    table = load_actuator_table(spec.actuator_table)
+    return frozenset(a.name for a in table.actuators if a.role in DRIVE_ROLES)
+
+
+def _breakdowns(
+    row: CompareRow, bases: Mapping[str, Any], drives: frozenset[str]
+) -> dict[str, Mapping[str, float]]:
+    energy = (row.summary or {}).get("energy")
+    out: dict[str, Mapping[str, float]] = {}
+    for basis, base in bases.items():
+        theirs = (base.summary or {}).get("energy") if base is not None else None
+        if energy and theirs and base is not row and row.status == "completed":
+            out[basis] = MappingProxyType(saving_breakdown(energy, theirs, drives))
+    return out
+
+
+def annotate(
+    rows: Sequence[CompareRow], bounds: Sequence[Bound] = (), drives: frozenset[str] = frozenset()
+) -> tuple[list[CompareRow], dict[str, dict[str, str | None]], list[str]]:
+    """Add the savings against the baselines, fairness, breakdowns and bound ratios.
+
+    Args:
+        rows: The matrix's rows (with their savings against pinv, :func:`savings_of`).
+        bounds: Lower bounds (:func:`mmqp.experiments.compare_bounds.load_bounds`).
+        drives: Drive actuators' names (:func:`drive_actuators`).
+
+    Returns:
+        (the rows, path → baseline → cell id or None, notes on missing baselines and
+        unused bounds).
+    """
+    baselines = baselines_of(rows)
+    notes: list[str] = []
+    ids: dict[str, dict[str, str | None]] = {}
+    for path, base in baselines.items():
+        ids[path] = {b: (r.cell.id if r is not None else None) for b, r in base._asdict().items()}
+        for basis, row in base._asdict().items():
+            if row is None:
+                notes.append(f"path {path}: no {basis} baseline cell, no saving against it")
+    matched: dict[str, tuple[Bound | None, str | None]] = {}
+    out = []
+    for row in rows:
+        base = baselines[row.cell.path]
+        sc = row.cell.scenario
+        if bounds and row.cell.path not in matched:
+            matched[row.cell.path] = match_bound(bounds, row.cell.path, sc.v_max, sc.distance)
+        bound = matched.get(row.cell.path, (None, None))[0]
+        scopes = {s: row.scope_energy(s) for s in SCOPES}
+        ratio = bound_ratios(scopes, row.value("distance"), bound) if bounds else _EMPTY
+        row = replace(
+            row,
+            vs_paper=MappingProxyType(relative_savings(row, base.paper)),
+            vs_constant=MappingProxyType(relative_savings(row, base.constant)),
+            breakdown=MappingProxyType(_breakdowns(row, base._asdict(), drives)),
+            fairness=fairness_flags(row, base.paper),
+            bound_ratio=MappingProxyType(dict(ratio)),
+        )
+        out.append(row)
+    for path, (bound, why) in matched.items():
+        if why is not None:
+            notes.append(why)
+        elif bound is None:
+            notes.append(f"path {path}: no bound at this v_max in --bounds, no ratio")
+    return out, ids, notes
 
 
 def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
@@ -191,6 +305,7 @@ def run_compare(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[CompareRow, int, int], None] | None = None,
+    bounds: Sequence[Bound] = (),
 ) -> CompareResult:
     """Run the cells in parallel, saving each Run in ``folder/runs/<cell id>/``.
 
@@ -199,7 +314,9 @@ def run_compare(
         folder: Output folder.
         workers: Local worker processes (default: one per CPU, at most one per cell).
         scheduler: Dask scheduler address, or None for local processes.
-        progress: Called after each finished cell with (row, done, total).
+        progress: Called after each finished cell with (row, done, total), in this
+            process while the other cells run (the figures are drawn there).
+        bounds: Lower bounds of the paths, for the bound ratios (:func:`annotate`).
 
     Raises:
         SweepError: A worker was lost or the scheduler cannot be reached.
@@ -219,6 +336,8 @@ def run_compare(
             progress(result, len(done), len(cells))
     wall = time.perf_counter() - start
     rows = savings_of([done[c.id] for c in cells])
+    drives = drive_actuators(cells[0].scenario.robot) if cells else frozenset()
+    rows, baselines, notes = annotate(rows, bounds, drives)
     return CompareResult(
         rows=tuple(rows),
         folder=folder,
@@ -227,5 +346,7 @@ def run_compare(
         machine=machine().record(),
         workers=workers_label(workers, scheduler, len(cells)),
         wall_time=wall,
-        notes=_notes(rows),
+        notes=(*_notes(rows), *notes),
+        baselines=MappingProxyType(baselines),
+        bounds=tuple(bounds),
     )
