@@ -37,13 +37,17 @@ def _add_compare_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]
 
     p = sub.add_parser(
         "compare",
-        help="the matrix: the paper's pseudo-inverse law against its QP mirrors, on energy",
+        help="the matrix: who saves energy against the paper's law, and where it comes from",
         description=(
-            "Run the comparison matrix: resolvers pinv (the paper's law, eq. 11), qp (its QP "
-            "mirror with velocity and position limits), qp-platform and qp-energy (weighted "
-            f"QPs) x speed laws {', '.join(SPEED_LAWS)} x paths {', '.join(PATHS)}, each to "
-            f"the same distance ({DEFAULT_DISTANCE:g} m) on the dynamic plant with the energy "
-            "meter. Writes compare.txt/.csv/.json, plots/*.png, a self-contained report.html "
+            f"Run the comparison matrix: resolver variants {', '.join(VARIANT_NAMES)} x speed "
+            f"laws {', '.join(SPEED_LAWS)} x paths {', '.join(PATHS)}, each to the same "
+            f"distance ({DEFAULT_DISTANCE:g} m) on the dynamic plant with the energy meter. "
+            "Each cell's saving is printed against its path's paper-law cell (pinv + roc) and "
+            "its best constant-speed pinv cell, in the bus scope with servos, motion and "
+            "servo-readings beside, with fairness flags (RMS error > 1.1x or max error > 2x "
+            "the paper law's) and the saving's breakdown by group of meter terms; --bounds "
+            "adds each cell's energy over its path's lower bound. Writes "
+            "compare.txt/.csv/.json, plots/*.png, a self-contained report.html "
             "and every cell's Run (runs/<cell>/) to the output folder. With --config FILE the "
             "file's scenario is the base of every cell (the matrix sets path, speed law, "
             "resolver, weights and limits); --robot and --distance override it. Start "
@@ -80,6 +84,9 @@ def _add_compare_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]
                    help="run the cells on this Dask scheduler (tcp://host:port)")  # fmt: skip
     p.add_argument("--out", type=FilePath, default=None,
                    help="output folder (default: runs/compare-YYYYmmdd-HHMMSS)")  # fmt: skip
+    p.add_argument("--bounds", type=FilePath, default=None, metavar="DIR",
+                   help="bound Runs (saved by mmqp bound: one Run folder or a folder of "
+                   "them): adds each cell's energy per metre over its path's bound's")  # fmt: skip
     p.add_argument("--no-plots", dest="plots", action="store_false", help="skip the PNGs")
     p.add_argument(
         "--no-progress", dest="progress", action="store_false", help="hide the progress bar"
@@ -96,7 +103,8 @@ def _add_uncertainty_flags(p: argparse.ArgumentParser) -> None:
         type=_positive_int,
         default=None,
         metavar="N",
-        help="re-run the matrix over N (≥ 2) Latin-hypercube samples of the estimated "
+        help="re-run the headline cells (each path's paper-law cell, best constant-speed "
+        "pinv cell and best saver) over N (≥ 2) Latin-hypercube samples of the estimated "
         "constants (mmqp params) and report each saving's median, 5-95 %% interval, "
         "same-sign share and drivers (uncertainty.json, plots/tornado.png)",
     )
@@ -161,7 +169,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ..config import compose_scenario, load_scenario_fields
-    from ..experiments.compare import compare_plan, format_compare_table, run_compare, write_compare
+    from ..experiments.compare import (
+        FigureDrawer,
+        compare_plan,
+        format_compare_table,
+        load_bounds,
+        run_compare,
+        write_compare,
+    )
     from ..outputs import check_results_folder
 
     fields = load_scenario_fields(args.config) if args.config is not None else {}
@@ -178,50 +193,74 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         quick=args.quick or args.uncertainty_quick,
     )
     table = _uncertainty_table(base.robot) if samples else None
+    bounds = load_bounds(args.bounds) if args.bounds is not None else ()
     out = args.out or FilePath("runs") / time.strftime("compare-%Y%m%d-%H%M%S")
     check_results_folder(out)  # before any work: a file in the way stops here (exit 2)
     bar = tqdm(total=len(cells), unit="cell", desc="cells", disable=not args.progress or None)
+    drawer = FigureDrawer(cells, bounds) if args.plots else None
 
     def progress(row: object, done: int, total: int) -> None:
         bar.update(1)
+        if drawer is not None:
+            drawer.add(row)  # a finished path's figures, while the other cells run
 
     try:
-        result = run_compare(
-            cells, out, workers=args.workers, scheduler=args.scheduler, progress=progress
-        )
+        result = run_compare(cells, out, workers=args.workers, scheduler=args.scheduler,
+                             progress=progress, bounds=bounds)  # fmt: skip
     finally:
         bar.close()
+    figures = drawer.finish(result) if drawer is not None else None
     extra: list[Any] = []
     unc_files: dict[str, Any] = {}
+    intervals = None
     failed = bool(result.failed)
     if samples and table is not None:
-        from ..experiments.uncertainty import run_uncertainty
-        from ..experiments.uncertainty_output import (
-            format_uncertainty,
-            uncertainty_section,
-            write_uncertainty,
-        )
-
-        bar = tqdm(total=samples * len(cells), unit="cell", desc="samples",
-                   disable=not args.progress or None)  # fmt: skip
-        try:
-            unc = run_uncertainty(
-                cells, out, table, samples, seed=args.uncertainty_seed, nominal=result.rows,
-                workers=args.workers, scheduler=args.scheduler,
-                progress=lambda done, total: bar.update(done - bar.n),
-            )  # fmt: skip
-        finally:
-            bar.close()
-        unc_files, tornado = write_uncertainty(unc, out, plots=args.plots)
-        extra.append(uncertainty_section(unc, tornado))
+        unc, unc_files, intervals = _run_intervals(args, result, out, table, samples, extra)
         failed = failed or bool(unc.failed)
-    files = {**write_compare(result, plots=args.plots, extra=extra), **unc_files}
-    print(format_compare_table(result))
+    files = {
+        **write_compare(result, plots=args.plots, extra=extra, figures=figures,
+                        intervals=intervals),
+        **unc_files,
+    }  # fmt: skip
+    print(format_compare_table(result, intervals))
     if samples and table is not None:
+        from ..experiments.uncertainty_output import format_uncertainty
+
         print("\n" + format_uncertainty(unc))
     saved = sum(1 for row in result.rows if row.run_dir)
     print(f"\nwritten to {out}/: {', '.join(files)}, runs/ ({saved} Runs)")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def _run_intervals(
+    args: argparse.Namespace, result: Any, out: FilePath, table: Any, samples: int,
+    extra: list[Any],
+) -> tuple[Any, dict[str, Any], str]:  # fmt: skip
+    """Sample the headline cells; return (the result, its files, the intervals' text)."""
+    from tqdm import tqdm
+
+    from ..experiments.compare_savings import headline_cells
+    from ..experiments.uncertainty import run_uncertainty
+    from ..experiments.uncertainty_output import (
+        format_baseline_intervals,
+        uncertainty_section,
+        write_uncertainty,
+    )
+
+    cells = headline_cells(result.rows)
+    bar = tqdm(total=samples * len(cells), unit="cell", desc="samples",
+               disable=not args.progress or None)  # fmt: skip
+    try:
+        unc = run_uncertainty(
+            cells, out, table, samples, seed=args.uncertainty_seed, nominal=result.rows,
+            workers=args.workers, scheduler=args.scheduler,
+            progress=lambda done, total: bar.update(done - bar.n),
+        )  # fmt: skip
+    finally:
+        bar.close()
+    files, tornado = write_uncertainty(unc, out, plots=args.plots)
+    extra.append(uncertainty_section(unc, tornado))
+    return unc, files, format_baseline_intervals(unc, len(result.rows))
 
 
 def _uncertainty_samples(args: argparse.Namespace) -> int | None:

@@ -13,10 +13,11 @@ variant        what                                      resolver  weights     l
 ``qp-energy``  the QP, W from the actuators' losses      qp        energy      velocity, position
 =============  ========================================  ========  ==========  ===================
 
-× speed laws ``constant`` and ``roc`` × paths ``ellipse``, ``flower``, ``chair``,
-``sine`` (32 cells) to :data:`DEFAULT_DISTANCE` = 30 m (the open ``sine`` path is
-33.25 m long, which bounds the common distance). ``quick`` is the compact subset:
-every variant and law on ``ellipse`` and ``sine`` to :data:`QUICK_DISTANCE`.
+× speed laws :data:`SPEED_LAWS` (``constant``, ``roc``, ``energy``) × paths
+:data:`PATHS` (``ellipse``, ``flower``, ``chair``, ``sine``) to :data:`DEFAULT_DISTANCE`
+= 30 m (the open ``sine`` path is 33.25 m long, which bounds the common distance).
+``quick`` is the compact subset: every variant and law on ``ellipse`` and ``sine`` to
+:data:`QUICK_DISTANCE`.
 The matrix owns the path, speed law, resolver, weights and limits of each cell;
 everything else (robot, v_max, k, T0, gains, plant options...) comes from the base.
 
@@ -29,14 +30,22 @@ can write: a shared file system); :func:`write_compare` writes, into ``<out>``:
 * ``compare.csv``: one row per cell, full-precision numbers, SI units in the names;
 * ``compare.json``: the same with each cell's scenario, summary, the package
   versions, the machine and the wall time;
-* ``plots/energy.png`` (energy per cell and saving against ``pinv``),
-  ``plots/power.png`` (bus power over time), ``plots/error.png`` (tracking error
-  along the path), ``plots/breakdown_actuator.png`` and ``plots/breakdown_term.png``
-  (where the energy goes);
+* ``plots/energy.png`` (energy per cell and bus saving against the paper's law),
+  ``plots/breakdown_actuator.png`` and ``plots/breakdown_term.png`` (where the energy
+  goes) and, per path, ``plots/speed-<path>.png`` (speed along the path per law, and
+  the bound's), ``plots/platform-<path>.png`` (the platform's line of each variant),
+  ``plots/power-<path>.png`` (bus power over time) and ``plots/error-<path>.png``
+  (tracking error along the path), drawn while the other paths run
+  (:mod:`~mmqp.experiments.compare_drawing`);
 * ``report.html``: all of it in one self-contained file (:mod:`mmqp.report_html`).
 
-The **saving** of a row is (E_pinv − E)/E_pinv against the ``pinv`` cell of the
-same path and speed law: positive when the row uses less energy than the paper's law.
+Each row's **savings** (E_base − E)/E_base, positive when the row uses less energy, in
+every meter scope (``bus`` the headline): against the path's **paper-law** cell (pinv +
+roc), against its **best constant-speed pinv** cell (the lowest bus energy of its pinv
+cells at a constant speed), and against the ``pinv`` cell of the same path and law; with
+fairness flags, the breakdown of the saving by group of meter terms and, with bounds,
+the ratio to the path's lower bound (:mod:`~mmqp.experiments.compare_savings`,
+:mod:`~mmqp.experiments.compare_bounds`).
 
 The parts are modules of their own: the plan (:mod:`~mmqp.experiments.compare_plan`),
 the run (:mod:`~mmqp.experiments.compare_run`), the figures
@@ -52,11 +61,15 @@ from collections.abc import Callable, Sequence
 
 from ..plots import figure_png, pyplot
 from ..scenario import Scenario
+from .compare_bounds import Bound, load_bounds
+from .compare_drawing import FigureDrawer
 from .compare_figures import POWER_SMOOTHING, plot_breakdown, plot_energy, plot_error, plot_power
 from .compare_output import COMPARE_FORMAT, format_compare_table, write_compare
 from .compare_plan import (
+    CONSTANT_SPEED_LAWS,
     DEFAULT_DISTANCE,
     MATRIX_LIMITS,
+    PAPER_LAW,
     PATHS,
     QUICK_DISTANCE,
     QUICK_PATHS,
@@ -73,8 +86,10 @@ from .compare_run import CompareResult, CompareRow, run_compare
 
 __all__ = [
     "COMPARE_FORMAT",
+    "CONSTANT_SPEED_LAWS",
     "DEFAULT_DISTANCE",
     "MATRIX_LIMITS",
+    "PAPER_LAW",
     "PATHS",
     "POWER_SMOOTHING",
     "QUICK_DISTANCE",
@@ -83,6 +98,7 @@ __all__ = [
     "SPEED_LAWS",
     "VARIANTS",
     "VARIANT_NAMES",
+    "Bound",
     "CompareCell",
     "CompareResult",
     "CompareRow",
@@ -91,6 +107,7 @@ __all__ = [
     "compare_plan",
     "figure_png",
     "format_compare_table",
+    "load_bounds",
     "plot_breakdown",
     "plot_energy",
     "plot_error",
@@ -115,11 +132,25 @@ def compare(
     scheduler: str | None = None,
     plots: bool = True,
     progress: Callable[[CompareRow, int, int], None] | None = None,
+    bounds: Sequence[Bound] = (),
 ) -> CompareResult:
-    """Plan, run and write the matrix (see the module docstring); return its result."""
+    """Plan, run and write the matrix (see the module docstring); return its result.
+
+    ``bounds`` (:func:`load_bounds`) add each cell's ratio to its path's lower bound.
+    """
     cells = compare_plan(
         base, paths=paths, speed_laws=speed_laws, variants=variants, distance=distance, quick=quick
     )
-    result = run_compare(cells, folder, workers=workers, scheduler=scheduler, progress=progress)
-    write_compare(result, plots=plots)
+    drawer = FigureDrawer(cells, bounds) if plots else None
+
+    def finished(row: CompareRow, done: int, total: int) -> None:
+        if drawer is not None:
+            drawer.add(row)
+        if progress is not None:
+            progress(row, done, total)
+
+    result = run_compare(
+        cells, folder, workers=workers, scheduler=scheduler, progress=finished, bounds=bounds
+    )
+    write_compare(result, plots=plots, figures=drawer.finish(result) if drawer else None)
     return result

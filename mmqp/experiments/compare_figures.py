@@ -1,15 +1,16 @@
 """Figures of the comparison matrix, as PNG bytes.
 
-* :func:`plot_energy`: energy per cell and its saving against ``pinv``;
+* :func:`plot_energy`: energy per cell and its bus saving against the path's paper-law
+  cell (:mod:`~mmqp.experiments.compare_savings`);
 * :func:`plot_power`: bus power over time (moving average of :data:`POWER_SMOOTHING`),
-  one panel per path and speed law;
+  one panel per path and speed law of the rows given;
 * :func:`plot_error`: tracking error along the path, one panel per path and law;
 * :func:`plot_breakdown`: each cell's energy by actuator or by loss term.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
@@ -19,8 +20,8 @@ from ..checks import check_choice
 from ..errors import ConfigError
 from ..plots import GRID_ALPHA, figure_png, label_panel, pyplot
 from ..run import Run
-from .compare_plan import REFERENCE_VARIANT
-from .compare_run import CompareResult
+from ..scopes import BUS
+from .compare_run import CompareResult, CompareRow
 
 __all__ = [
     "BREAKDOWNS",
@@ -45,6 +46,8 @@ COLORS = MappingProxyType(
         "qp": "tab:orange",
         "qp-platform": "tab:green",
         "qp-energy": "tab:red",
+        "qp-power": "tab:purple",
+        "mpc": "tab:brown",
     }
 )
 
@@ -58,7 +61,7 @@ def _variants(result: CompareResult) -> list[str]:
 
 
 def plot_energy(result: CompareResult) -> bytes:
-    """Bars of energy per cell [J] and of the saving against ``pinv`` [%]; PNG bytes."""
+    """Bars of energy per cell [J] and of the bus saving against the paper's law [%]; PNG."""
     plt = pyplot()
     groups, variants = _groups(result), _variants(result)
     cells = {(r.cell.path, r.cell.speed_law, r.cell.variant): r for r in result.rows}
@@ -68,14 +71,14 @@ def plot_energy(result: CompareResult) -> bytes:
     for i, variant in enumerate(variants):
         energy = [cells.get((*g, variant)) for g in groups]
         e = [r.value("energy") if r and r.value("energy") is not None else np.nan for r in energy]
-        s = [100 * r.saving if r and r.saving is not None else np.nan for r in energy]
+        s = [100 * (r.vs_paper.get(BUS) or np.nan) if r else np.nan for r in energy]
         offset = (i - (len(variants) - 1) / 2) * width
         color = COLORS.get(variant)
         ax_e.bar(x + offset, e, width, label=variant, color=color)
         ax_s.bar(x + offset, s, width, label=variant, color=color)
     ax_e.set_ylabel("energy [J]")
     ax_e.set_title("energy per cell")
-    ax_s.set_ylabel(f"saving vs {REFERENCE_VARIANT} [%]")
+    ax_s.set_ylabel("bus saving vs the paper's law [%]")
     ax_s.axhline(0.0, color="k", lw=0.6)
     ax_s.set_xticks(x, [f"{p}\n{law}" for p, law in groups])
     for ax in (ax_e, ax_s):
@@ -85,10 +88,10 @@ def plot_energy(result: CompareResult) -> bytes:
     return figure_png(fig)
 
 
-def _grid(result: CompareResult) -> tuple[Any, Any, list[str], list[str]]:
+def _grid(rows: Sequence[CompareRow]) -> tuple[Any, Any, list[str], list[str]]:
     plt = pyplot()
-    paths = list(dict.fromkeys(r.cell.path for r in result.rows))
-    laws = list(dict.fromkeys(r.cell.speed_law for r in result.rows))
+    paths = list(dict.fromkeys(r.cell.path for r in rows))
+    laws = list(dict.fromkeys(r.cell.speed_law for r in rows))
     fig, axes = plt.subplots(
         len(paths), len(laws), figsize=(5.5 * len(laws), 2.6 * len(paths)), squeeze=False
     )
@@ -103,10 +106,10 @@ def _smooth(values: np.ndarray, window: int) -> np.ndarray:
     return np.convolve(values, kernel, mode="same") / counts
 
 
-def plot_power(result: CompareResult, runs: Mapping[str, Run]) -> bytes:
+def plot_power(rows: Sequence[CompareRow], runs: Mapping[str, Run]) -> bytes:
     """Bus power over time [W] (moving average of POWER_SMOOTHING), per path and law; PNG."""
-    fig, axes, paths, laws = _grid(result)
-    for row in result.rows:
+    fig, axes, paths, laws = _grid(rows)
+    for row in rows:
         run = runs.get(row.cell.id)
         if run is None or "bus_power" not in run.arrays:
             continue
@@ -138,10 +141,10 @@ def _label_panels(axes: Any, paths: list[str], laws: list[str], xlabel: str, yla
             )
 
 
-def plot_error(result: CompareResult, runs: Mapping[str, Run]) -> bytes:
+def plot_error(rows: Sequence[CompareRow], runs: Mapping[str, Run]) -> bytes:
     """Tracking error |h_d − h| [mm] along the path (s_d [m]), per path and law; PNG."""
-    fig, axes, paths, laws = _grid(result)
-    for row in result.rows:
+    fig, axes, paths, laws = _grid(rows)
+    for row in rows:
         run = runs.get(row.cell.id)
         if run is None:
             continue

@@ -21,18 +21,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
-from ..io import atomic_write, load_run, write_json
+from ..io import atomic_write, write_json
 from ..report_html import Figure, Section, Table, write_report
-from ..run import Run
 from ..scenario import Scenario
 from ..scopes import BUS, HEADLINE_SCOPE, SCOPES, scope_label
-from .compare_figures import (
-    POWER_SMOOTHING,
-    plot_breakdown,
-    plot_energy,
-    plot_error,
-    plot_power,
-)
+from .compare_drawing import PNG, draw_all
 from .compare_plan import variant
 from .compare_run import CompareResult, CompareRow
 from .compare_savings import (
@@ -420,36 +413,6 @@ def compare_document(result: CompareResult) -> dict[str, Any]:
 # --------------------------------------------------------------------------- writing
 
 
-def _figures(result: CompareResult) -> list[tuple[str, str, bytes]]:
-    """Draw the figures: (file name, caption, PNG bytes) each."""
-    runs: dict[str, Run] = {}
-    for row in result.rows:
-        if row.run_dir and os.path.isfile(os.path.join(row.run_dir, "run.npz")):
-            runs[row.cell.id] = load_run(row.run_dir)
-    metered = any(r.value("energy") is not None for r in result.rows)
-    pngs: list[tuple[str, str, bytes]] = []
-    if metered:
-        pngs += [
-            (
-                "energy.png",
-                "Energy per cell and saving against the paper's law",
-                plot_energy(result),
-            ),
-            (
-                "power.png",
-                f"Bus power ({POWER_SMOOTHING:g} s moving average)",
-                plot_power(result, runs),
-            ),
-        ]
-    pngs.append(("error.png", "Tracking error along the path", plot_error(result, runs)))
-    if metered:
-        pngs += [
-            ("breakdown_actuator.png", "Energy by actuator", plot_breakdown(result, "actuator")),
-            ("breakdown_term.png", "Energy by term", plot_breakdown(result, "term")),
-        ]
-    return pngs
-
-
 def _scenario_text(scenario: Scenario) -> str:
     return "\n".join(f"{k} = {v!r}" for k, v in scenario.to_dict().items())
 
@@ -489,11 +452,19 @@ def _meta(result: CompareResult) -> Mapping[str, Any]:
 
 
 def write_compare(
-    result: CompareResult, *, plots: bool = True, extra: Sequence[Section] = ()
+    result: CompareResult,
+    *,
+    plots: bool = True,
+    extra: Sequence[Section] = (),
+    figures: Sequence[PNG] | None = None,
+    intervals: str | None = None,
 ) -> dict[str, FilePath]:
     """Write the table (txt, CSV, JSON), the PNGs (with ``plots``) and report.html.
 
     ``extra`` sections (e.g. the uncertainty's) go into report.html after the matrix.
+    ``figures`` are the PNGs drawn while the matrix ran
+    (:class:`~mmqp.experiments.compare_drawing.FigureDrawer`); None draws them now.
+    ``intervals`` is the intervals' text for compare.txt (None: none computed).
 
     Returns:
         File name -> path of every file written (the Runs are already in ``runs/``).
@@ -501,21 +472,24 @@ def write_compare(
     folder = result.folder
     files: dict[str, FilePath] = {}
     with atomic_write(folder / "compare.txt") as f:
-        f.write(format_compare_table(result) + "\n")
+        f.write(format_compare_table(result, intervals) + "\n")
     files["compare.txt"] = folder / "compare.txt"
     with atomic_write(folder / "compare.csv") as f:
         f.write(compare_csv(result))
     files["compare.csv"] = folder / "compare.csv"
     write_json(folder / "compare.json", compare_document(result))
     files["compare.json"] = folder / "compare.json"
-    figures: list[Figure] = []
-    for name, caption, png in _figures(result) if plots else ():
+    if plots and figures is None:
+        figures = draw_all(result)
+    pngs = figures if plots and figures is not None else ()
+    figures_out: list[Figure] = []
+    for name, caption, png in pngs:
         path = folder / "plots" / name
         with atomic_write(path, "wb") as f:
             f.write(png)
         files[f"plots/{name}"] = path
-        figures.append(Figure(caption, png))
-    sections = _sections(result, figures)
+        figures_out.append(Figure(caption, png))
+    sections = _sections(result, figures_out)
     write_report(
         folder / "report.html", "mmqp compare", [*sections[:-1], *extra, sections[-1]],
         meta=_meta(result),

@@ -42,12 +42,14 @@ __all__ = [
     "FAIR_RMS_RATIO",
     "GROUP_LABELS",
     "MECHANICAL",
+    "MIRROR_SAVING",
     "SAVING_GROUPS",
     "TERM_GROUPS",
     "Baselines",
     "baselines_of",
     "fairness_flags",
     "group_energies",
+    "headline_cells",
     "relative_savings",
     "saving_breakdown",
 ]
@@ -71,6 +73,9 @@ FAIR_RMS_RATIO = 1.10
 
 #: Largest max tracking error a fair cell may have, over the paper law's [-].
 FAIR_MAX_RATIO = 2.0
+
+#: Largest |saving| against the paper's law of an exact mirror of it (not a saver) [-].
+MIRROR_SAVING = 1e-9
 
 #: The breakdown's groups, in table order.
 SAVING_GROUPS = ("time", "copper", "friction", "ground", "braking", "other")
@@ -217,3 +222,32 @@ def saving_breakdown(
     mine, theirs = group_energies(energy, drives), group_energies(base, drives)
     total = sum(theirs.values())
     return {g: (theirs[g] - mine[g]) / total for g in SAVING_GROUPS}
+
+
+def headline_cells(rows: Sequence[Any]) -> tuple[Any, ...]:
+    """Return the cells the intervals sample: per path its baselines and its best savers.
+
+    The best savers are, of the completed cells other than the baselines and other than
+    exact mirrors of the paper's law (|saving| ≤ :data:`MIRROR_SAVING`), the one with
+    the largest bus saving against the paper's law among the fair ones (fairness ``()``)
+    and the one with the largest among all. Cells are returned in the rows' order.
+
+    Args:
+        rows: Annotated rows (:func:`mmqp.experiments.compare_run.annotate`).
+    """
+    chosen: set[str] = set()
+    for base in baselines_of(rows).values():
+        chosen |= {r.cell.id for r in base if r is not None}
+    best: dict[tuple[str, bool], tuple[float, str]] = {}
+    for row in rows:
+        saving = row.vs_paper.get(BUS)
+        if row.cell.id in chosen or saving is None or abs(saving) <= MIRROR_SAVING:
+            continue
+        for fair_only in (False, True):
+            if fair_only and row.fairness != ():
+                continue
+            key = (row.cell.path, fair_only)
+            if key not in best or saving > best[key][0]:
+                best[key] = (saving, row.cell.id)
+    chosen |= {cell for _, cell in best.values()}
+    return tuple(r.cell for r in rows if r.cell.id in chosen)

@@ -25,7 +25,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -38,6 +38,7 @@ from ..io import atomic_write
 from ..scopes import HEADLINE_SCOPE, SCOPES
 from .compare_plan import REFERENCE_VARIANT, CompareCell
 from .compare_run import CompareRow, row_of, savings_of
+from .compare_savings import baselines_of, relative_savings
 from .runner import Task, run_cells
 
 __all__ = [
@@ -223,6 +224,9 @@ class UncertaintyResult:
         statistics: Cell id → scope → the saving's statistics (cells with savings only).
         wall_time: Wall time of the samples' cells [s].
         failed: Ids ``<sample>/<cell>`` of cells that failed.
+        baselines: Cell id → baseline (``paper``, ``constant``,
+            :mod:`~mmqp.experiments.compare_savings`) → scope → the statistics of the
+            saving against that baseline of the same sample (cells with one only).
     """
 
     factors: tuple[Factor, ...]
@@ -232,6 +236,9 @@ class UncertaintyResult:
     statistics: Mapping[str, Mapping[str, SavingStatistics]]
     wall_time: float
     failed: tuple[str, ...]
+    baselines: Mapping[str, Mapping[str, Mapping[str, SavingStatistics]]] = field(
+        default_factory=dict
+    )
 
 
 def write_sample(
@@ -318,9 +325,11 @@ def run_uncertainty(
             progress(len(rows), len(tasks))
     wall = time.perf_counter() - start
     savings = {c.id: {s: np.full(n, np.nan) for s in SCOPES} for c in cells}
+    against: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     failed = []
     for i in range(n):
         group = savings_of([rows[i * len(cells) + j] for j in range(len(cells))])
+        _baseline_savings(group, i, n, against)
         for row in group:
             if row.status != "completed":
                 failed.append(f"s{i:03d}/{row.cell.id}")
@@ -336,7 +345,40 @@ def run_uncertainty(
         statistics=_statistics(cells, savings, positions, factors, by_id),
         wall_time=wall,
         failed=tuple(failed),
+        baselines=_baseline_statistics(against, positions, factors, by_id),
     )
+
+
+def _baseline_savings(
+    group: Sequence[CompareRow], i: int, n: int, out: dict[str, dict[str, dict[str, np.ndarray]]]
+) -> None:
+    """Record sample i's savings against its own baselines into ``out`` (cell → basis → scope)."""
+    bases = baselines_of(group)
+    for row in group:
+        for basis, base in bases[row.cell.path]._asdict().items():
+            for scope, value in relative_savings(row, base).items():
+                if value is None:
+                    continue
+                cell = out.setdefault(row.cell.id, {}).setdefault(basis, {})
+                cell.setdefault(scope, np.full(n, np.nan))[i] = value
+
+
+def _baseline_statistics(
+    against: Mapping[str, Mapping[str, Mapping[str, np.ndarray]]],
+    positions: np.ndarray,
+    factors: Sequence[Factor],
+    nominal: Mapping[str, CompareRow],
+) -> dict[str, dict[str, dict[str, SavingStatistics]]]:
+    out: dict[str, dict[str, dict[str, SavingStatistics]]] = {}
+    for cell, bases in against.items():
+        row = nominal.get(cell)
+        for basis, scopes in bases.items():
+            reference = (row.vs_paper if basis == "paper" else row.vs_constant) if row else {}
+            for scope, values in scopes.items():
+                ok = np.isfinite(values)
+                stats = saving_statistics(values[ok], positions[ok], factors, reference.get(scope))
+                out.setdefault(cell, {}).setdefault(basis, {})[scope] = stats
+    return out
 
 
 def _stats_json(s: SavingStatistics) -> dict[str, Any]:
@@ -370,5 +412,12 @@ def uncertainty_document(result: UncertaintyResult) -> dict[str, Any]:
         "cells": {
             cell: {scope: _stats_json(s) for scope, s in scopes.items()}
             for cell, scopes in result.statistics.items()
+        },
+        "against_baselines": {
+            cell: {
+                basis: {scope: _stats_json(s) for scope, s in scopes.items()}
+                for basis, scopes in bases.items()
+            }
+            for cell, bases in result.baselines.items()
         },
     }

@@ -22,6 +22,7 @@ from .tabular import text_table
 from .uncertainty import UncertaintyResult, spearman, uncertainty_document
 
 __all__ = [
+    "format_baseline_intervals",
     "format_uncertainty",
     "plot_tornado",
     "uncertainty_section",
@@ -76,6 +77,35 @@ def format_uncertainty(result: UncertaintyResult) -> str:
     )
     failed = [f"failed: {', '.join(result.failed)}"] if result.failed else []
     return "\n".join([title, *lines, *failed])
+
+
+def format_baseline_intervals(result: UncertaintyResult, cells: int) -> str:
+    """Return the 5–95 % intervals of the savings against the baselines, bus scope.
+
+    Args:
+        result: The samples (of the headline cells).
+        cells: How many cells the matrix has (the heading says how many were sampled).
+    """
+    n = result.positions.shape[0]
+    header = ["cell", "against", "nominal", "median", "5 %", "95 %", "above 0"]
+    body = []
+    for cell, bases in result.baselines.items():
+        for basis, scopes in bases.items():
+            s = scopes.get(HEADLINE_SCOPE)
+            if s is None:
+                continue
+            above = "yes" if s.p05 > 0 else "no"
+            body.append([cell, basis, _percent(s.nominal), _percent(s.median),
+                         _percent(s.p05), _percent(s.p95), above])  # fmt: skip
+    sampled = len(result.savings)
+    title = (
+        f"intervals: {n} Latin-hypercube samples (seed {result.seed}) of "
+        f"{len(result.factors)} estimated constants, of the headline cells only ({sampled} "
+        f"of {cells}: each path's paper-law cell, best constant-speed pinv cell and best "
+        f"saver); bus saving against each baseline of the same sample, 5-95 %; other "
+        "scopes in uncertainty.json"
+    )
+    return "\n".join([title, *text_table([header, *body], left=2)])
 
 
 def plot_tornado(result: UncertaintyResult, scope: str = HEADLINE_SCOPE) -> bytes:
