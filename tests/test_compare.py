@@ -12,6 +12,7 @@ from mmqp.cli import main
 from mmqp.errors import ConfigError
 from mmqp.experiments.compare import (
     DEFAULT_DISTANCE,
+    PAPER_LAW,
     PATHS,
     QUICK_PATHS,
     SPEED_LAWS,
@@ -24,7 +25,8 @@ from mmqp.io import load_run
 from mmqp.report_html import PNG_SIGNATURE
 from mmqp.scenario import Scenario
 
-PLOTS = ("energy.png", "power.png", "error.png", "breakdown_actuator.png", "breakdown_term.png")
+MATRIX_PLOTS = ("energy.png", "breakdown_actuator.png", "breakdown_term.png")
+PATH_PLOTS = ("speed", "platform", "power", "error")
 
 
 def read_csv(path):
@@ -50,10 +52,11 @@ def test_quick_compare_writes_every_output_and_they_agree_with_the_runs(tmp_path
         assert report["versions"][package]
     assert set(report["machine"]) == {"cpu_count", "processor", "platform"}
     assert report["workers"] == "2 local processes"
-    for name in PLOTS:
+    plots = [*MATRIX_PLOTS, *(f"{kind}-{p}.png" for p in QUICK_PATHS for kind in PATH_PLOTS)]
+    for name in plots:
         assert (out / "plots" / name).read_bytes().startswith(PNG_SIGNATURE), name
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == len(PLOTS)
+    assert html.count("data:image/png;base64,") == len(plots)
     for external in ("<script", "<link", 'src="http', "url("):
         assert external not in html  # opens offline
 
@@ -185,7 +188,7 @@ def test_compare_config_is_the_base_and_flags_override_it(tmp_path):
         assert float(row["distance_m"]) == pytest.approx(2.5, abs=0.05)  # the config's
     cells = json.loads((out / "compare.json").read_text())["cells"]
     assert all(c["scenario"]["v_max"] == 0.3 for c in cells)
-    assert (out / "plots" / "error.png").is_file()  # the error plot needs no energy
+    assert (out / "plots" / "error-circle.png").is_file()  # the error plot needs no energy
     out2 = tmp_path / "d"
     assert (
         main(
@@ -208,7 +211,8 @@ def test_compare_config_is_the_base_and_flags_override_it(tmp_path):
 
 def test_the_default_matrix_is_the_issues(tmp_path):
     cells = compare_plan()
-    assert len(cells) == len(PATHS) * len(SPEED_LAWS) * len(VARIANT_NAMES) == 32
+    assert len(cells) == len(PATHS) * len(SPEED_LAWS) * len(VARIANT_NAMES)
+    assert {"constant", PAPER_LAW, "energy"} <= set(SPEED_LAWS)
     assert {c.scenario.distance for c in cells} == {DEFAULT_DISTANCE}
     assert {c.scenario.plant for c in cells} == {"dynamic"}
     by_variant = {
@@ -218,7 +222,7 @@ def test_the_default_matrix_is_the_issues(tmp_path):
     assert (by_variant["qp"].resolver, by_variant["qp"].limits) == ("qp", ("velocity", "position"))
     assert by_variant["qp-platform"].weights == "platform"
     assert by_variant["qp-energy"].weights == "energy"
-    assert len({c.id for c in cells}) == 32
+    assert len({c.id for c in cells}) == len(cells)
 
 
 def test_compare_plan_errors_name_what_is_accepted():

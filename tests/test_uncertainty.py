@@ -76,6 +76,10 @@ def test_zero_ranges_give_zero_width_intervals(tmp_path):
         assert s.p95 - s.p05 == pytest.approx(0.0, abs=1e-12), scope
         assert s.median == pytest.approx(s.nominal, rel=1e-9, abs=1e-12), scope
         assert all(rho is None for _, rho in s.drivers)
+    # against the best constant-speed pinv cell (the only baseline of this matrix)
+    for scope, s in result.baselines["ellipse-constant-qp-platform"]["constant"].items():
+        assert s.p95 - s.p05 == pytest.approx(0.0, abs=1e-12), scope
+        assert s.median == pytest.approx(s.nominal, rel=1e-9, abs=1e-12), scope
 
 
 def test_uncertainty_needs_two_samples(capsys):
@@ -91,9 +95,14 @@ def test_uncertainty_quick_writes_the_json_and_the_tornado(tmp_path):
     subprocess.run(args, check=True, capture_output=True, timeout=900)
     doc = json.loads((out / "uncertainty.json").read_text())
     assert doc["format"] == "mmqp-uncertainty" and doc["samples"] == 8
-    cell = doc["cells"]["ellipse-constant-qp-platform"]["bus"]
-    assert cell["p05"] <= cell["median"] <= cell["p95"]
-    assert 0.0 <= cell["same_sign_share"] <= 1.0 and cell["drivers"]
+    # compare samples its headline cells: each path's baselines and best savers
+    assert "ellipse-roc-pinv" in doc["against_baselines"]
+    for bases in doc["against_baselines"].values():
+        for scopes in bases.values():
+            cell = scopes["bus"]
+            assert cell["p05"] <= cell["median"] <= cell["p95"]
+            assert 0.0 <= cell["same_sign_share"] <= 1.0 and cell["drivers"]
+    assert "intervals: 8 Latin-hypercube samples" in (out / "compare.txt").read_text()
     assert (out / "plots" / "tornado.png").stat().st_size > 0
     assert "Uncertainty" in (out / "report.html").read_text()
 
