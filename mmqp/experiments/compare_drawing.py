@@ -48,6 +48,10 @@ BOUND_COLOR = "k"
 #: Line colour of each speed law in the speed figure.
 LAW_COLORS = {"roc": "tab:blue", "energy": "tab:red", "constant": "tab:gray"}
 
+#: Line style of each speed law in the speed figure (constant dotted: it can lie under
+#: the energy law's line where that one is at the cap).
+LAW_STYLES = {"constant": ":"}
+
 
 def _runs(rows: Sequence[Any]) -> dict[str, Run]:
     return {
@@ -69,7 +73,8 @@ def plot_speed(
             continue
         law = row.cell.speed_law
         label = f"{law} (paper's law)" if law == PAPER_LAW else law
-        ax.plot(run["s_d"], run["v_d"], lw=1.0, label=label, color=LAW_COLORS.get(law))
+        ax.plot(run["s_d"], run["v_d"], lw=1.4 if law == "constant" else 1.0, label=label,
+                color=LAW_COLORS.get(law), ls=LAW_STYLES.get(law, "-"))  # fmt: skip
     if bound is not None:
         ax.plot(bound.run["s_d"], bound.run["v_d"], lw=1.2, ls="--", color=BOUND_COLOR,
                 label="lower bound")  # fmt: skip
@@ -77,7 +82,8 @@ def plot_speed(
     ax.set_ylabel("speed v_d [m/s]")
     ax.set_title(f"{path}: speed along the path ({REFERENCE_VARIANT} cells)", fontsize=9)
     ax.grid(alpha=GRID_ALPHA)
-    ax.legend(fontsize=7, loc="lower right")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return figure_png(fig)
 
@@ -85,13 +91,18 @@ def plot_speed(
 def plot_platform(
     path: str, rows: Sequence[Any], runs: Mapping[str, Run], bound: Bound | None
 ) -> bytes:
-    """The platform's line (base x, y [m]) of every variant under the paper's law; PNG."""
+    """The platform's line (base x, y [m]) of every variant under the paper's law; PNG.
+
+    Without a paper-law cell on the path, the lines are those of its first law.
+    """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    laws = [r.cell.speed_law for r in rows]
+    law = PAPER_LAW if PAPER_LAW in laws or not laws else laws[0]
     drawn_path = False
     for row in rows:
         run = runs.get(row.cell.id)
-        if run is None or row.cell.speed_law != PAPER_LAW:
+        if run is None or row.cell.speed_law != law:
             continue
         if not drawn_path:
             ax.plot(run["h_d"][:, 0], run["h_d"][:, 1], lw=2.5, color="0.85", label="path")
@@ -105,9 +116,10 @@ def plot_platform(
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"{path}: platform lines ({PAPER_LAW} law)", fontsize=9)
+    ax.set_title(f"{path}: platform lines ({law} law)", fontsize=9)
     ax.grid(alpha=GRID_ALPHA)
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
     fig.tight_layout()
     return figure_png(fig)
 
