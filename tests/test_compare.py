@@ -25,8 +25,9 @@ from mmqp.io import load_run
 from mmqp.report_html import PNG_SIGNATURE
 from mmqp.scenario import Scenario
 
-MATRIX_PLOTS = ("energy.png", "breakdown_actuator.png", "breakdown_term.png")
-PATH_PLOTS = ("speed", "platform", "power", "error")
+PATH_PLOTS = (
+    "energy", "breakdown_actuator", "breakdown_term", "speed", "platform", "power", "error",
+)  # fmt: skip
 
 
 def read_csv(path):
@@ -52,7 +53,7 @@ def test_quick_compare_writes_every_output_and_they_agree_with_the_runs(tmp_path
         assert report["versions"][package]
     assert set(report["machine"]) == {"cpu_count", "processor", "platform"}
     assert report["workers"] == "2 local processes"
-    plots = [*MATRIX_PLOTS, *(f"{kind}-{p}.png" for p in QUICK_PATHS for kind in PATH_PLOTS)]
+    plots = [f"{kind}-{p}.png" for p in QUICK_PATHS for kind in PATH_PLOTS]
     for name in plots:
         assert (out / "plots" / name).read_bytes().startswith(PNG_SIGNATURE), name
     html = (out / "report.html").read_text()

@@ -135,8 +135,16 @@ def test_the_outputs_name_the_scope_and_hold_the_new_columns(matrix):
     assert not any("over_bound" in key for key in rows[0])  # no --bounds, no column
     doc = json.loads((folder / "compare.json").read_text())
     assert doc["baselines"]["cells"][PATH]["paper"] == f"{PATH}-{PAPER_LAW}-{REFERENCE_VARIANT}"
-    for name in ("energy.png", f"speed-{PATH}.png", f"platform-{PATH}.png",
-                 f"power-{PATH}.png", f"error-{PATH}.png"):  # fmt: skip
+    kinds = (
+        "energy",
+        "breakdown_term",
+        "breakdown_actuator",
+        "speed",
+        "platform",
+        "power",
+        "error",
+    )
+    for name in (f"{kind}-{PATH}.png" for kind in kinds):
         assert (folder / "plots" / name).read_bytes().startswith(PNG_SIGNATURE), name
 
 

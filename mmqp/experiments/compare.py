@@ -30,12 +30,11 @@ can write: a shared file system); :func:`write_compare` writes, into ``<out>``:
 * ``compare.csv``: one row per cell, full-precision numbers, SI units in the names;
 * ``compare.json``: the same with each cell's scenario, summary, the package
   versions, the machine and the wall time;
-* ``plots/energy.png`` (energy per cell and bus saving against the paper's law),
-  ``plots/breakdown_actuator.png`` and ``plots/breakdown_term.png`` (where the energy
-  goes) and, per path, ``plots/speed-<path>.png`` (speed along the path per law, and
-  the bound's), ``plots/platform-<path>.png`` (the platform's line of each variant),
-  ``plots/power-<path>.png`` (bus power over time) and ``plots/error-<path>.png``
-  (tracking error along the path), drawn while the other paths run
+* ``plots/<kind>-<path>.png``: per path, the energy per cell and its bus saving
+  against the paper's law (``energy``), where the energy goes (``breakdown_actuator``,
+  ``breakdown_term``), the speed along the path per law and the bound's (``speed``),
+  the platform's line of each variant (``platform``), bus power over time (``power``)
+  and tracking error along the path (``error``), drawn while the other paths run
   (:mod:`~mmqp.experiments.compare_drawing`);
 * ``report.html``: all of it in one self-contained file (:mod:`mmqp.report_html`).
 

@@ -1,6 +1,6 @@
 """Drawing the comparison's figures while the matrix runs, path by path.
 
-The figures that need the Runs are drawn per path (``plots/<kind>-<path>.png``):
+Every figure is drawn per path (``plots/<kind>-<path>.png``):
 
 * ``speed``: the speed law's speed v_d along the path (progress s_d) of the ``pinv``
   cells of every law of the matrix (the paper's ROC, the energy law, constant...),
@@ -8,13 +8,16 @@ The figures that need the Runs are drawn per path (``plots/<kind>-<path>.png``):
 * ``platform``: the platform's line (base x–y) of every variant under the paper's law,
   the path's own line and the bound's platform line when given (:func:`plot_platform`);
 * ``power`` and ``error``: bus power over time and tracking error along the path
-  (:func:`~mmqp.experiments.compare_figures.plot_power`, ``plot_error``).
+  (:func:`~mmqp.experiments.compare_figures.plot_power`, ``plot_error``);
+* ``energy``: energy per cell and its bus saving against the path's paper-law cell;
+  ``breakdown_actuator`` and ``breakdown_term``: each cell's energy by actuator and by
+  meter term (:func:`~mmqp.experiments.compare_figures.plot_energy`, ``plot_breakdown``).
 
-A :class:`FigureDrawer` is fed every finished cell (the runner's progress hook runs in
-this process while the workers compute the other cells): as soon as the last cell of a
-path is in, it loads that path's Runs and draws its figures, so drawing overlaps with the
-runs instead of waiting for the whole matrix. :meth:`FigureDrawer.finish` adds the
-figures of the whole matrix, drawn from the summaries only (energy, breakdowns).
+A path's savings need only its own cells (its baselines are on it), so a
+:class:`FigureDrawer` fed every finished cell (the runner's progress hook runs in this
+process while the workers compute the other cells) draws all of a path's figures as
+soon as its last cell is in: drawing overlaps with the runs, and nothing is left to
+draw once the last cell is in but that last path's figures.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from .compare_figures import (
     plot_power,
 )
 from .compare_plan import PAPER_LAW, REFERENCE_VARIANT, CompareCell
+from .compare_run import annotate, drive_actuators, savings_of
 
 __all__ = ["PNG", "FigureDrawer", "draw_all", "plot_platform", "plot_speed"]
 
@@ -124,10 +128,23 @@ def plot_platform(
     return figure_png(fig)
 
 
-def _path_figures(path: str, rows: Sequence[Any], bound: Bound | None) -> list[PNG]:
+def _path_figures(
+    path: str, rows: Sequence[Any], bound: Bound | None, drives: frozenset[str]
+) -> list[PNG]:
     runs = _runs(rows)
     metered = any(r.value("energy") is not None for r in rows)
-    out: list[PNG] = [
+    out: list[PNG] = []
+    if metered:
+        annotated = annotate(savings_of(rows), (), drives)[0]
+        out += [
+            (f"energy-{path}.png", f"{path}: energy per cell and bus saving against the "
+             "paper's law", plot_energy(annotated)),
+            (f"breakdown_actuator-{path}.png", f"{path}: energy by actuator",
+             plot_breakdown(annotated, "actuator")),
+            (f"breakdown_term-{path}.png", f"{path}: energy by term",
+             plot_breakdown(annotated, "term")),
+        ]  # fmt: skip
+    out += [
         (f"speed-{path}.png", f"{path}: speed along the path", plot_speed(path, rows, runs, bound)),
         (f"platform-{path}.png", f"{path}: platform lines",
          plot_platform(path, rows, runs, bound)),
@@ -137,17 +154,6 @@ def _path_figures(path: str, rows: Sequence[Any], bound: Bound | None) -> list[P
         out.append((f"power-{path}.png", caption, plot_power(rows, runs)))
     out.append((f"error-{path}.png", f"{path}: tracking error", plot_error(rows, runs)))
     return out
-
-
-def _matrix_figures(result: Any) -> list[PNG]:
-    if not any(r.value("energy") is not None for r in result.rows):
-        return []
-    return [
-        ("energy.png", "Energy per cell and bus saving against the paper's law",
-         plot_energy(result)),
-        ("breakdown_actuator.png", "Energy by actuator", plot_breakdown(result, "actuator")),
-        ("breakdown_term.png", "Energy by term", plot_breakdown(result, "term")),
-    ]  # fmt: skip
 
 
 class FigureDrawer:
@@ -165,6 +171,7 @@ class FigureDrawer:
         self._rows: dict[str, list[Any]] = {path: [] for path in self._left}
         self._order = {cell.id: i for i, cell in enumerate(cells)}
         self._bounds = tuple(bounds)
+        self._drives = drive_actuators(cells[0].scenario.robot) if cells else frozenset()
         self._drawn: dict[str, list[PNG]] = {}
 
     def add(self, row: Any) -> None:
@@ -176,15 +183,16 @@ class FigureDrawer:
             rows = sorted(self._rows[path], key=lambda r: self._order[r.cell.id])
             sc = rows[0].cell.scenario
             bound = match_bound(self._bounds, path, sc.v_max, sc.distance)[0]
-            self._drawn[path] = _path_figures(rows[0].cell.path_name, rows, bound)
+            self._drawn[path] = _path_figures(rows[0].cell.path_name, rows, bound, self._drives)
 
     def finish(self, result: Any) -> list[PNG]:
-        """Return every figure: the matrix's (drawn now, from summaries), then each path's."""
-        out = _matrix_figures(result)
+        """Return every path's figures (a path not drawn yet is drawn now), in path order."""
+        out: list[PNG] = []
         for path in self._rows:
             if path not in self._drawn:  # a path whose cells did not all come in
                 rows = [r for r in result.rows if r.cell.path == path]
-                self._drawn[path] = _path_figures(rows[0].cell.path_name, rows, None)
+                name = rows[0].cell.path_name
+                self._drawn[path] = _path_figures(name, rows, None, self._drives)
             out += self._drawn[path]
         return out
 

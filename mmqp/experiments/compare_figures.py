@@ -52,19 +52,25 @@ COLORS = MappingProxyType(
 )
 
 
-def _groups(result: CompareResult) -> list[tuple[str, str]]:
-    return list(dict.fromkeys((r.cell.path, r.cell.speed_law) for r in result.rows))
+def _rows(rows: CompareResult | Sequence[CompareRow]) -> Sequence[CompareRow]:
+    """The rows of a result, or the rows given."""
+    return rows.rows if isinstance(rows, CompareResult) else rows
 
 
-def _variants(result: CompareResult) -> list[str]:
-    return list(dict.fromkeys(r.cell.variant for r in result.rows))
+def _groups(rows: Sequence[CompareRow]) -> list[tuple[str, str]]:
+    return list(dict.fromkeys((r.cell.path, r.cell.speed_law) for r in rows))
 
 
-def plot_energy(result: CompareResult) -> bytes:
+def _variants(rows: Sequence[CompareRow]) -> list[str]:
+    return list(dict.fromkeys(r.cell.variant for r in rows))
+
+
+def plot_energy(result: CompareResult | Sequence[CompareRow]) -> bytes:
     """Bars of energy per cell [J] and of the bus saving against the paper's law [%]; PNG."""
     plt = pyplot()
-    groups, variants = _groups(result), _variants(result)
-    cells = {(r.cell.path, r.cell.speed_law, r.cell.variant): r for r in result.rows}
+    rows = _rows(result)
+    groups, variants = _groups(rows), _variants(rows)
+    cells = {(r.cell.path, r.cell.speed_law, r.cell.variant): r for r in rows}
     width = 0.8 / len(variants)
     x = np.arange(len(groups))
     fig, (ax_e, ax_s) = plt.subplots(2, 1, figsize=(max(7.0, 1.3 * len(groups)), 7), sharex=True)
@@ -156,12 +162,12 @@ def plot_error(rows: Sequence[CompareRow], runs: Mapping[str, Run]) -> bytes:
     return figure_png(fig)
 
 
-def plot_breakdown(result: CompareResult, by: str) -> bytes:
+def plot_breakdown(result: CompareResult | Sequence[CompareRow], by: str) -> bytes:
     """Stacked bars of each cell's energy [J] by actuator (``by="actuator"``) or by term; PNG."""
     check_choice("by", by, BREAKDOWNS, error=ConfigError)
     plt = pyplot()
     metered = [
-        (r, r.summary["energy"]) for r in result.rows if r.summary and r.summary.get("energy")
+        (r, r.summary["energy"]) for r in _rows(result) if r.summary and r.summary.get("energy")
     ]
     rows = [r for r, _ in metered]
     key = "by_actuator" if by == "actuator" else "by_term"

@@ -6,10 +6,12 @@
 * ``compare.csv``: one row per cell, full-precision numbers, SI units in the names;
 * ``compare.json``: the same with each cell's scenario, summary, the package
   versions, the machine and the wall time;
-* ``plots/energy.png`` (energy per cell and saving against ``pinv``),
-  ``plots/power.png`` (bus power over time), ``plots/error.png`` (tracking error
-  along the path), ``plots/breakdown_actuator.png`` and ``plots/breakdown_term.png``
-  (where the energy goes);
+* ``plots/<kind>-<path>.png``: per path, the energy per cell and its bus saving
+  against the paper's law (``energy``), where the energy goes (``breakdown_actuator``,
+  ``breakdown_term``), the speed along the path per law and the bound's (``speed``),
+  the platform's line of each variant (``platform``), bus power over time (``power``)
+  and tracking error along the path (``error``), drawn while the other paths run
+  (:mod:`~mmqp.experiments.compare_drawing`);
 * ``report.html``: all of it in one self-contained file (:mod:`mmqp.report_html`).
 """
 
