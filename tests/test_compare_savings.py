@@ -20,6 +20,7 @@ from mmqp.experiments.compare import (
     REFERENCE_VARIANT,
     SPEED_LAWS,
     compare,
+    compare_plan,
     load_bounds,
 )
 from mmqp.experiments.compare_run import annotate
@@ -35,15 +36,28 @@ from mmqp.experiments.compare_savings import (
 from mmqp.io import load_run, save_run
 from mmqp.report_html import PNG_SIGNATURE
 from mmqp.scopes import BUS, SCOPES
+from mmqp.speed_energy_ident import cache_key
+from mmqp.speed_energy_model import PowerModel
 
 PATH = "circle"
 DISTANCE = 1.0
 VARIANTS = ("pinv", "qp-energy")
 
 
+#: The energy law's power model for these tests: the fit quoted in issue 12
+#: (P = 44.9 + 122.4 v + 90.5 v² W), cached so that no identification runs here.
+MODEL = PowerModel(p0=44.9, c1=122.4, c2=90.5, mass=60.0)
+
+
 @pytest.fixture(scope="module")
-def matrix(tmp_path_factory):
+def matrix(tmp_path_factory, robots, posture_cache):
     out = tmp_path_factory.mktemp("cmp")
+    folder = posture_cache / "energy-law"
+    folder.mkdir(exist_ok=True)
+    record = {"model": MODEL.to_dict(), "rms_residual": 0.0, "max_residual": 0.0, "samples": 0}
+    for cell in compare_plan(None, paths=(PATH,), variants=VARIANTS, distance=DISTANCE):
+        key = cache_key(cell.scenario, robots["paper"])
+        (folder / f"{key}.json").write_text(json.dumps(record))
     result = compare(
         None, out, paths=(PATH,), variants=VARIANTS, distance=DISTANCE, workers=1, plots=True
     )
@@ -159,7 +173,11 @@ def test_bound_ratio_from_a_relabelled_run(matrix, bound_dir):
             assert row.bound_ratio[scope] == pytest.approx(expected, rel=1e-12)
     paper = next(r for r in rows if r.cell.id == f"{PATH}-{PAPER_LAW}-{REFERENCE_VARIANT}")
     assert paper.bound_ratio[BUS] == pytest.approx(1.0, rel=1e-12)  # the bound is that Run
-    assert not notes
+    below = [r.cell.id for r in rows if r.bound_ratio[BUS] < 1.0]
+    assert [n for n in notes if "less bus energy per metre than" in n] == [
+        n for n in notes if any(cell in n for cell in below)
+    ]
+    assert len(notes) == len(below)  # one note per cell below the bound, nothing else
 
 
 def test_bad_bounds_are_one_line_errors(matrix, tmp_path):
@@ -188,3 +206,15 @@ def test_headline_cells_hold_the_baselines_and_the_best_saver(matrix):
     if savers:
         best = max(savers, key=lambda r: r.vs_paper[BUS])
         assert best.cell.id in cells
+
+
+def test_with_bounds_the_table_and_csv_gain_the_ratio(matrix, bound_dir):
+    from mmqp.experiments.compare_output import compare_csv, format_compare_table
+
+    bounds = load_bounds(bound_dir)
+    rows, _, _ = annotate(list(matrix.rows), bounds, frozenset(("left", "right")))
+    result = replace(matrix, rows=tuple(rows), bounds=bounds)
+    assert "E/bound" in format_compare_table(result)
+    table = list(csv.DictReader(compare_csv(result).splitlines()))
+    for line, row in zip(table, rows, strict=True):
+        assert float(line["energy_bus_over_bound"]) == row.bound_ratio[BUS]

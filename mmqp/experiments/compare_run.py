@@ -28,7 +28,7 @@ from typing import Any
 from ..errors import ConfigError
 from ..provenance import machine, versions
 from ..scenario import Scenario
-from ..scopes import HEADLINE_SCOPE, SCOPES
+from ..scopes import BUS, HEADLINE_SCOPE, SCOPES
 from .compare_bounds import Bound, bound_ratios, match_bound
 from .compare_plan import REFERENCE_VARIANT, CompareCell
 from .compare_savings import (
@@ -228,6 +228,12 @@ def annotate(
             bound_ratio=MappingProxyType(dict(ratio)),
         )
         out.append(row)
+        below = row.bound_ratio.get(BUS)
+        if below is not None and below < 1.0:
+            notes.append(
+                f"cell {row.cell.id} uses {100 * (1 - below):.2f} % less bus energy per metre "
+                "than its path's lower bound: check the bound's solver tolerance and model"
+            )
     for path, (bound, why) in matched.items():
         if why is not None:
             notes.append(why)
