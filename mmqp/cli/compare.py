@@ -242,6 +242,7 @@ def _run_intervals(
     from ..experiments.compare_savings import headline_cells
     from ..experiments.uncertainty import run_uncertainty
     from ..experiments.uncertainty_output import (
+        baseline_intervals_section,
         format_baseline_intervals,
         uncertainty_section,
         write_uncertainty,
@@ -259,7 +260,7 @@ def _run_intervals(
     finally:
         bar.close()
     files, tornado = write_uncertainty(unc, out, plots=args.plots)
-    extra.append(uncertainty_section(unc, tornado))
+    extra += [baseline_intervals_section(unc, len(result.rows)), uncertainty_section(unc, tornado)]
     return unc, files, format_baseline_intervals(unc, len(result.rows))
 
 

@@ -427,14 +427,21 @@ def _sections(result: CompareResult, figures: list[Figure]) -> list[Section]:
         f"{len(result.rows)} cells: resolver variants {', '.join(settings['variants'])} × "
         f"speed laws {', '.join(settings['speed_laws'])} × paths "
         f"{', '.join(settings['paths'])}, each to {first.distance:g} m on the "
-        f"{first.robot} robot ({first.plant} plant). Saving = (E_pinv − E)/E_pinv on the same "
-        f"path and law. Wall time {result.wall_time:.1f} s on {result.workers}."
+        f"{first.robot} robot ({first.plant} plant). {_title(result)}. Wall time "
+        f"{result.wall_time:.1f} s on {result.workers}."
     )
+    b_header, b_body = breakdown_rows(result)
+    breakdown = format_breakdown(result).splitlines()
     sections = [
         Section(
             "The matrix",
-            text=intro + "\n\n" + "\n\n".join(result.notes),
+            text="\n\n".join([intro, *_baseline_lines(result), *result.notes]),
             tables=(Table(header, body),),
+        ),
+        Section(
+            "Where the savings come from",
+            text="\n".join(breakdown[: 1 + len(SAVING_GROUPS)]) if b_body else breakdown[0],
+            tables=(Table(b_header, b_body),) if b_body else (),
         ),
     ]
     if figures:

@@ -22,6 +22,8 @@ from .tabular import text_table
 from .uncertainty import UncertaintyResult, spearman, uncertainty_document
 
 __all__ = [
+    "baseline_interval_rows",
+    "baseline_intervals_section",
     "format_baseline_intervals",
     "format_uncertainty",
     "plot_tornado",
@@ -79,14 +81,8 @@ def format_uncertainty(result: UncertaintyResult) -> str:
     return "\n".join([title, *lines, *failed])
 
 
-def format_baseline_intervals(result: UncertaintyResult, cells: int) -> str:
-    """Return the 5–95 % intervals of the savings against the baselines, bus scope.
-
-    Args:
-        result: The samples (of the headline cells).
-        cells: How many cells the matrix has (the heading says how many were sampled).
-    """
-    n = result.positions.shape[0]
+def baseline_interval_rows(result: UncertaintyResult) -> tuple[list[str], list[list[str]]]:
+    """Return (header, rows): each sampled cell's bus saving against each baseline."""
     header = ["cell", "against", "nominal", "median", "5 %", "95 %", "above 0"]
     body = []
     for cell, bases in result.baselines.items():
@@ -97,15 +93,33 @@ def format_baseline_intervals(result: UncertaintyResult, cells: int) -> str:
             above = "yes" if s.p05 > 0 else "no"
             body.append([cell, basis, _percent(s.nominal), _percent(s.median),
                          _percent(s.p05), _percent(s.p95), above])  # fmt: skip
-    sampled = len(result.savings)
+    return header, body
+
+
+def format_baseline_intervals(result: UncertaintyResult, cells: int) -> str:
+    """Return the 5–95 % intervals of the savings against the baselines, bus scope.
+
+    Args:
+        result: The samples (of the headline cells).
+        cells: How many cells the matrix has (the heading says how many were sampled).
+    """
+    n = result.positions.shape[0]
     title = (
         f"intervals: {n} Latin-hypercube samples (seed {result.seed}) of "
-        f"{len(result.factors)} estimated constants, of the headline cells only ({sampled} "
-        f"of {cells}: each path's paper-law cell, best constant-speed pinv cell and best "
-        f"saver); bus saving against each baseline of the same sample, 5-95 %; other "
-        "scopes in uncertainty.json"
+        f"{len(result.factors)} estimated constants, of the headline cells only "
+        f"({len(result.savings)} of {cells}: each path's paper-law cell, best constant-speed "
+        "pinv cell and best savers); bus saving against each baseline of the same sample, "
+        "5-95 %; other scopes in uncertainty.json"
     )
+    header, body = baseline_interval_rows(result)
     return "\n".join([title, *text_table([header, *body], left=2)])
+
+
+def baseline_intervals_section(result: UncertaintyResult, cells: int) -> Section:
+    """The report's section of the intervals against the baselines."""
+    header, body = baseline_interval_rows(result)
+    title = format_baseline_intervals(result, cells).splitlines()[0]
+    return Section("Intervals against the baselines", text=title, tables=(Table(header, body),))
 
 
 def plot_tornado(result: UncertaintyResult, scope: str = HEADLINE_SCOPE) -> bytes:
