@@ -10,6 +10,8 @@ import json
 from dataclasses import replace
 
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
 from mmqp.cli import main
 from mmqp.energy_terms import ENERGY_TERMS
@@ -32,6 +34,7 @@ from mmqp.experiments.compare_savings import (
     TERM_GROUPS,
     group_energies,
     headline_cells,
+    saving_breakdown,
 )
 from mmqp.io import load_run, save_run
 from mmqp.report_html import PNG_SIGNATURE
@@ -218,3 +221,29 @@ def test_with_bounds_the_table_and_csv_gain_the_ratio(matrix, bound_dir):
     table = list(csv.DictReader(compare_csv(result).splitlines()))
     for line, row in zip(table, rows, strict=True):
         assert float(line["energy_bus_over_bound"]) == row.bound_ratio[BUS]
+
+
+_TERM_ENERGY = st.floats(min_value=0.0, max_value=1e5, allow_nan=False)
+
+
+@given(
+    st.lists(st.tuples(*[_TERM_ENERGY] * len(ENERGY_TERMS)), min_size=2, max_size=2),
+)
+def test_breakdown_shares_add_up_for_any_terms(pair):
+    """Property: for any term energies the group shares sum to the bus saving."""
+    actuator_terms = [t for t in ENERGY_TERMS if t != "electronics"]
+
+    def summary(values):
+        terms = dict(zip(ENERGY_TERMS, values, strict=True))
+        breakdown = {
+            "left": {t: terms[t] / 2 for t in actuator_terms},
+            "joint1": {t: terms[t] / 2 for t in actuator_terms},
+        }
+        return {"breakdown": breakdown, "by_term": {"electronics": terms["electronics"]}}
+
+    mine, base = summary(pair[0]), summary(pair[1])
+    total_base = sum(pair[1])
+    assume(total_base > 1.0)
+    shares = saving_breakdown(mine, base, frozenset(("left",)))
+    saving = (total_base - sum(pair[0])) / total_base
+    assert sum(shares.values()) == pytest.approx(saving, rel=1e-9, abs=1e-9)
