@@ -34,6 +34,7 @@ def _add_compare_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]
         SPEED_LAWS,
         VARIANT_NAMES,
     )
+    from ..experiments.compare_savings import FAIR_MAX_RATIO, FAIR_RMS_RATIO
 
     p = sub.add_parser(
         "compare",
@@ -44,8 +45,9 @@ def _add_compare_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]
             f"distance ({DEFAULT_DISTANCE:g} m) on the dynamic plant with the energy meter. "
             "Each cell's saving is printed against its path's paper-law cell (pinv + roc) and "
             "its best constant-speed pinv cell, in the bus scope with servos, motion and "
-            "servo-readings beside, with fairness flags (RMS error > 1.1x or max error > 2x "
-            "the paper law's) and the saving's breakdown by group of meter terms; --bounds "
+            f"servo-readings beside, with fairness flags (RMS error > {FAIR_RMS_RATIO:g}x or max "
+            f"error > {FAIR_MAX_RATIO:g}x the paper law's) and the saving's breakdown by group "
+            "of meter terms; --bounds "
             "adds each cell's energy over its path's lower bound. Writes "
             "compare.txt/.csv/.json, plots/*.png, a self-contained report.html "
             "and every cell's Run (runs/<cell>/) to the output folder. With --config FILE the "
