@@ -51,7 +51,7 @@ class Variant:
     """One resolver row of the matrix: a resolver with its weights and limits.
 
     Attributes:
-        name: Short name (``pinv``, ``qp``, ``qp-platform``, ``qp-energy``).
+        name: Short name (``pinv``, ``qp``, ``qp-platform``, ``qp-energy``, ``qp-power``, ``mpc``).
         label: What it is, for tables.
         resolver: Scenario ``resolver``.
         weights: Scenario ``weights``.
@@ -71,6 +71,8 @@ VARIANTS = (
     Variant("qp", "QP mirror", "qp", "identity"),
     Variant("qp-platform", "QP, platform-weighted", "qp", "platform"),
     Variant("qp-energy", "QP, energy-weighted", "qp", "energy"),
+    Variant("qp-power", "QP, modelled electrical power", "qp-power", "identity"),
+    Variant("mpc", "receding horizon, energy-weighted", "mpc", "energy"),
 )
 
 #: Names of the variants.
