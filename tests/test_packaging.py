@@ -49,7 +49,9 @@ DEV_FILES = ("browser.py", "make_screenshot.py", "build_paper_robot.py", "check_
              "record_golden.py")  # fmt: skip
 
 #: Imports an install without extras must not have (one per extra).
-EXTRAS_MODULES = ("meshcat", "distributed", "pink", "proxsuite", "quadprog", "piqp", "clarabel")
+EXTRAS_MODULES = (
+    "meshcat", "distributed", "pink", "proxsuite", "quadprog", "piqp", "clarabel", "casadi",
+)  # fmt: skip
 
 #: Time limits [s].
 BUILD_TIMEOUT = 300

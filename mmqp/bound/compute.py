@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -91,12 +92,21 @@ def _check(scenario: Scenario) -> None:
             )
 
 
-def compute_bound(scenario: Scenario, settings: BoundSettings) -> BoundResult:
+def compute_bound(
+    scenario: Scenario,
+    settings: BoundSettings,
+    progress: Callable[[int], None] | None = None,
+) -> BoundResult:
     """Compute the optimal-control lower bound of a scenario's path, robot and plant.
 
     The scenario gives the robot, path, T0, gains (for the warm start) and the plant's
     options (ground model, parameter set, regeneration); ``settings`` the distance, cap
     and tolerance (they replace the scenario's distance and v_max).
+
+    Args:
+        scenario: The scenario.
+        settings: The bound's distance, cap, tolerance, grid and solver settings.
+        progress: Called with Ipopt's iteration number after every iteration.
 
     Raises:
         MissingCasadiError: CasADi is not installed.
@@ -116,7 +126,9 @@ def compute_bound(scenario: Scenario, settings: BoundSettings) -> BoundResult:
     N = settings.n_intervals
     guess = warm_trajectory(warm, sim.robot, N, settings.distance)
     logger.info("bound: %d intervals, tolerance %.3g m; solving with Ipopt", N, settings.tolerance)
-    solution = solve_bound(model, sim.path, (sim.q0, 0.0), _limits(sim, model), settings, guess)
+    solution = solve_bound(
+        model, sim.path, (sim.q0, 0.0), _limits(sim, model), settings, guess, progress
+    )
     status = "completed" if solution.success else (
         "interrupted" if solution.status == "interrupted" else "failed"
     )  # fmt: skip

@@ -25,6 +25,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -298,6 +299,7 @@ def solve_bound(
     limits: BoundLimits,
     settings: BoundSettings,
     warm: Trajectory,
+    progress: Callable[[int], None] | None = None,
 ) -> BoundSolution:
     """Solve the bound's program by Ipopt from a warm start.
 
@@ -312,6 +314,7 @@ def solve_bound(
         limits: The limits.
         settings: Distance, cap, tolerance, grid and solver settings.
         warm: The warm start, on N + 1 nodes (:func:`mmqp.bound.warm.warm_trajectory`).
+        progress: Called with Ipopt's iteration number after every iteration.
 
     Raises:
         MissingCasadiError: CasADi is not installed.
@@ -337,16 +340,18 @@ def solve_bound(
     opti.solver("ipopt", {"print_time": False}, _ipopt_options(settings))
     best: dict[str, Any] = {"trajectory": warm, "iteration": 0}
 
-    def progress(iteration: int) -> None:
+    def on_iteration(iteration: int) -> None:
         best["trajectory"] = _trajectory(opti.debug.value, x)
         best["iteration"] = iteration
+        if progress is not None:
+            progress(iteration)
         if iteration % 10 == 0:
             logger.info(
                 "Ipopt iteration %d: cost %.6g J, T %.4g s",
                 iteration, float(opti.debug.value(cost)), float(opti.debug.value(x.T)),
             )  # fmt: skip
 
-    opti.callback(progress)
+    opti.callback(on_iteration)
     started = time.perf_counter()
     status, success = "Solve_Succeeded", True
     try:

@@ -1,7 +1,7 @@
 """The ``mmqp`` command line: thin wrappers over the library, no logic of their own.
 
 Each subcommand lives in its own module (``run``, ``paper``, ``compare``, ``params``,
-``view``, ``bench``);
+``view``, ``bench``, ``bound``);
 this module assembles the parser and runs the chosen command.
 """
 
@@ -16,6 +16,7 @@ from .._version import __version__
 from ..errors import MmqpError, SimulationError
 from ._shared import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED
 from .bench import _add_bench_parser
+from .bound import _add_bound_parser
 from .compare import _add_compare_parser, _add_sweep_parser
 from .paper import _add_paper_parser
 from .params import _add_params_parser
@@ -40,6 +41,7 @@ examples:
   mmqp compare                          the main job: pinv vs QP energy on 4 paths, 2 laws
   mmqp compare --quick                  a compact subset (under a minute)
   mmqp paper                            the paper's experiments 1-3 beside its tables
+  mmqp bound ellipse --distance 30      the least energy to cover 30 m of the ellipse
   mmqp run                              the paper's experiment-1 path, 100 m, ROC law
   mmqp run --path flower --speed-law constant --v-max 0.3
   mmqp run --robot tiago --path circle --distance 20 --out runs/tiago
@@ -77,6 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_compare_parser(sub)
     _add_sweep_parser(sub)
     _add_paper_parser(sub)
+    _add_bound_parser(sub)
     p = sub.add_parser(
         "presets",
         help="list the path presets and their formulas",
