@@ -258,10 +258,16 @@ class Scene:
 
 
 def default_labels(runs: Sequence[Run]) -> list[str]:
-    """Return a label per Run from its scenario (``pinv, identity W``), made unique."""
+    """Return a label per Run from its scenario (``pinv, identity W``), made unique.
+
+    The Run of ``mmqp bound`` (``meta["kind"] == "bound"``) is labelled ``bound``.
+    """
     labels = []
     for run in runs:
         sc = run.scenario or {}
+        if (run.meta or {}).get("kind") == "bound":
+            labels.append("bound")
+            continue
         labels.append(f"{sc.get('resolver', '?')}, {sc.get('weights', '?')} W")
     if len(set(labels)) < len(labels):
         labels = [f"{label} [{i + 1}]" for i, label in enumerate(labels)]

@@ -12,12 +12,13 @@ from __future__ import annotations
 from .casadi_import import CASADI_HINT, MissingCasadiError, require_casadi
 from .compute import BOUND_KIND, BoundResult, BoundSolveError, compute_bound
 from .problem import DEFAULT_TOLERANCE, BoundSettings, BoundSolution, Trajectory
-from .replay import Replay, replay_bound
+from .replay import MODEL_TOLERANCE, Replay, replay_bound
 
 __all__ = [
     "BOUND_KIND",
     "CASADI_HINT",
     "DEFAULT_TOLERANCE",
+    "MODEL_TOLERANCE",
     "BoundResult",
     "BoundSettings",
     "BoundSolution",

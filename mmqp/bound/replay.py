@@ -20,7 +20,13 @@ if TYPE_CHECKING:
     from ..run import Run
     from ..scenario import Scenario
 
-__all__ = ["Replay", "replay_bound"]
+__all__ = ["MODEL_TOLERANCE", "Replay", "replay_bound"]
+
+#: The bound's stated tolerance: the largest relative error of its modelled energy
+#: against the plant and meter on a replay of its own motion that the tests accept
+#: (measured: within 2 % on the compare presets, docs/bound.md). A controller "beats the
+#: bound" only if it uses less than (1 − MODEL_TOLERANCE) times the bound's energy.
+MODEL_TOLERANCE = 0.03
 
 
 class Replay(NamedTuple):

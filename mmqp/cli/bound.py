@@ -93,7 +93,8 @@ def _settings(args: argparse.Namespace, overrides: dict[str, Any]) -> Any:
     scenario = Scenario(path=args.path, **overrides)
     path = load_path(scenario.path, noise=scenario.path_noise, closed=scenario.path_closed)
     distance = path.length if args.distance is None else args.distance
-    check_number("--distance", distance, 0.0, low_open=True, unit="m")
+    longest = None if path.closed else path.length  # an open path ends
+    check_number("--distance", distance, 0.0, longest, low_open=True, unit="m")
     check_number("--tolerance", args.tolerance, 0.0, low_open=True, unit="m")
     if args.intervals is not None:
         check_number("--intervals", args.intervals, 2, unit="intervals")
