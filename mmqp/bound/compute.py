@@ -24,12 +24,22 @@ if TYPE_CHECKING:
     from ..run import Run
     from ..scenario import Scenario
 
-__all__ = ["BOUND_KIND", "BoundResult", "BoundSolveError", "compute_bound", "reduced_model"]
+__all__ = [
+    "BOUND_KIND",
+    "INFEASIBLE_STATUSES",
+    "BoundResult",
+    "BoundSolveError",
+    "compute_bound",
+    "reduced_model",
+]
 
 logger = logging.getLogger(__name__)
 
 #: ``meta["kind"]`` of a bound's Run (a simulated Run holds its plant's kind there).
 BOUND_KIND = "bound"
+
+#: Ipopt statuses that mean the tolerance, cap and limits cannot all be met.
+INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed")
 
 #: Scenario options the reduced model does not represent, with their neutral values.
 _UNMODELLED = {"mass_scale": 1.0, "disturbance": 0.0}
@@ -153,8 +163,14 @@ def compute_bound(
         model, sim.path, solution.trajectory, scenario=scenario.to_dict(), meta=meta, status=status
     )
     if not solution.success:
+        what = "did not converge"
+        if solution.status in INFEASIBLE_STATUSES:
+            what = (
+                f"is infeasible: tolerance {settings.tolerance:g} m, cap {settings.v_max:g} "
+                "m/s and the limits cannot all be held"
+            )
         raise BoundSolveError(
-            f"the bound did not converge on path {sim.path.name!r}: Ipopt status "
+            f"the bound {what} on path {sim.path.name!r}: Ipopt status "
             f"{solution.status} after {solution.iterations} iterations",
             run=run,
         )

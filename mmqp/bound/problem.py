@@ -73,6 +73,14 @@ ACCEL_REGULARISER = 1e-4
 DEFAULT_MAX_ITER = 400
 DEFAULT_SOLVER_TOL = 1e-6
 
+#: Ipopt's "acceptable" stop: this (scaled) optimality error held for ACCEPTABLE_ITER
+#: iterations in a row (status Solved_To_Acceptable_Level).
+ACCEPTABLE_TOL = 1e-4
+ACCEPTABLE_ITER = 10
+
+#: Ipopt statuses that count as converged.
+CONVERGED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
 #: Bounds of the free duration, as multiples of the warm start's [-].
 DURATION_RANGE = (0.25, 4.0)
 
@@ -289,6 +297,11 @@ def _ipopt_options(settings: BoundSettings) -> dict[str, Any]:
         "print_level": 0,
         "sb": "yes",
         "mu_strategy": "adaptive",
+        # Stop once the cost has settled (ACCEPTABLE_* below) but never on a looser
+        # feasibility than the strict test's: the constraints hold to solver_tol.
+        "acceptable_tol": ACCEPTABLE_TOL,
+        "acceptable_iter": ACCEPTABLE_ITER,
+        "acceptable_constr_viol_tol": settings.solver_tol,
     }
 
 
@@ -363,7 +376,8 @@ def solve_bound(
         trajectory = best["trajectory"]
         value = math.nan
     except RuntimeError:
-        status, success = str(opti.stats().get("return_status", "unknown")), False
+        status = str(opti.stats().get("return_status", "unknown"))
+        success = status in CONVERGED_STATUSES
         trajectory = _trajectory(opti.debug.value, x)
         value = float(opti.debug.value(cost))
     elapsed = time.perf_counter() - started

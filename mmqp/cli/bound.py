@@ -17,9 +17,6 @@ if TYPE_CHECKING:
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
 
-#: Ipopt statuses that mean the cap or tolerance cannot be met (bad input, exit 2).
-INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed")
-
 #: Scenario options ``mmqp bound`` takes (the rest are the controllers' own).
 BOUND_SCENARIO_OPTIONS = ("robot", "v_max", "T0", "gains", "ground", "params", "regeneration")
 
@@ -129,6 +126,7 @@ def _report(run: Run) -> str:
 
 def _cmd_bound(args: argparse.Namespace) -> int:
     from ..bound import BoundSolveError, compute_bound, require_casadi
+    from ..bound.compute import INFEASIBLE_STATUSES
     from ..io import save_run
     from ..outputs import check_output_folder
 
