@@ -207,3 +207,16 @@ def test_cli_without_casadi_names_the_extra(monkeypatch, tmp_path, capsys):
     assert main(["bound", "ellipse", "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install mmqp[bound]" in err[0]
+
+
+def test_view_overlays_the_bound_on_another_run(bound):
+    viz = pytest.importorskip("viz")
+    from viz.scene import SceneOptions, build_scene
+
+    other = simulate(dataclasses.replace(SCENARIO, plant="kinematic"))
+    runs = [other, bound.run]
+    labels = viz.default_labels(runs)
+    assert labels[1] == "bound" and labels[0] != "bound"
+    scene = build_scene(list(zip(labels, runs, strict=True)), SceneOptions(strobe=2))
+    assert [entry.label for entry in scene.legend] == labels
+    assert len(scene.trace_ticks) == 2 and len(scene.trace_ticks[1]) > 1

@@ -107,9 +107,12 @@ def _settings(args: argparse.Namespace, overrides: dict[str, Any]) -> Any:
 
 
 def _report(run: Run) -> str:
+    import numpy as np
+
     info = run.meta["bound"]
     energy = run.summary.energy or {}
     duration = float(info["duration"])
+    speeds = np.percentile(np.asarray(run["v_d"], dtype=float), (0, 50, 100))
     rows = [
         ("Ipopt status", f"{info['ipopt_status']} ({info['iterations']} iterations)", ""),
         ("solve time", f"{info['solve_time']:.1f}", "s"),
@@ -117,6 +120,7 @@ def _report(run: Run) -> str:
         ("energy per metre", f"{energy.get('energy', 0.0) / info['distance']:.2f}", "J/m"),
         ("time", f"{duration:.2f}", "s"),
         ("mean speed", f"{info['distance'] / duration:.3f}", "m/s"),
+        ("progress speed min / median / max", " / ".join(f"{x:.3f}" for x in speeds), "m/s"),
         ("platform distance", f"{run.summary.platform_distance:.3f}", "m"),
         ("max tracking error", f"{run.summary.max_error * 1e3:.2f}", "mm"),
     ]
@@ -166,7 +170,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
             f"{100 * replay.relative_error:+.2f} %, end effector off the bound's by at most "
             f"{replay.max_deviation * 1e3:.1f} mm (open loop)"
         )
-    print(f"\nbound saved in {out}/ (run.npz, summary.json, run.csv)")
+    print(f"\nbound saved in {out}/ (run.npz, summary.json, run.csv); its columns v_d and base")
+    print("are the speed profile and the platform line; `mmqp view` overlays it on another Run")
     return EXIT_OK
 
 
