@@ -365,6 +365,11 @@ def solve_bound(
             )  # fmt: skip
 
     opti.callback(on_iteration)
+    return _run_ipopt(opti, x, cost, best)
+
+
+def _run_ipopt(opti: Any, x: _Variables, cost: Any, best: dict[str, Any]) -> BoundSolution:
+    """Solve; on Ctrl-C keep the last iterate the callback saw, on a failure Ipopt's."""
     started = time.perf_counter()
     status, success = "Solve_Succeeded", True
     try:
