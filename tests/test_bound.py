@@ -74,7 +74,7 @@ def test_yaw_factor_is_the_ground_models(model):
     import casadi as ca
 
     u, w = ca.SX.sym("u"), ca.SX.sym("w")
-    f = ca.Function("f", [u, w], [model._yaw_factor(ca, u, w)])
+    f = ca.Function("f", [u, w], [model.yaw_factor(ca, u, w)])
     rng = np.random.default_rng(3)
     us, ws = rng.uniform(-0.7, 0.7, 50), rng.uniform(-1.5, 1.5, 50)
     expected = yaw_factor(model.drive, model.ground, us, ws)

@@ -105,7 +105,7 @@ class ReducedModel:
         M_bar = robot.S.T @ M @ robot.S
         return cls(robot, drive, ground, energy, M_bar, symbolic_kinematics(robot))
 
-    def _yaw_factor(self, ca: Any, u: Any, w: Any) -> Any:
+    def yaw_factor(self, ca: Any, u: Any, w: Any) -> Any:
         """The ground model's yaw factor f(u, ω) ∈ (−1, 1), symbolic."""
         model = self.drive.options.ground
         if model == "none":
@@ -135,7 +135,7 @@ class ReducedModel:
         generalised = ca.DM(self.mass_matrix) @ a + g
         yaw = ca.DM.zeros(n, 1)
         yaw[YAW] = 1.0
-        generalised = generalised + yaw * self.ground.moment * self._yaw_factor(ca, v[0], v[1])
+        generalised = generalised + yaw * self.ground.moment * self.yaw_factor(ca, v[0], v[1])
         omega = ca.DM(np.asarray(d.A)) @ v
         rolling = ca.DM(self.ground.rolling) * ca.tanh(omega / d.options.friction_speed)
         return A_inv_T @ generalised + rolling

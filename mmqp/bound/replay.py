@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..tracking import PLANTS
 
 if TYPE_CHECKING:
@@ -65,5 +66,11 @@ def replay_bound(bound: Run, scenario: Scenario, robot: Robot) -> Replay:
             h = robot.fk(q)
             deviation = max(deviation, float(np.linalg.norm(h - bound["h"][k + 1])))
     metered = float(tracking.meter.energy)
-    modelled = float(bound.summary.energy["energy"])
+    energy = bound.summary.energy
+    if energy is None:
+        raise ParameterError(
+            "bound = a Run without an energy summary is not accepted; "
+            "accepted: the Run of mmqp bound"
+        )
+    modelled = float(energy["energy"])
     return Replay(modelled, metered, (modelled - metered) / metered, deviation)

@@ -74,7 +74,9 @@ def _tick_arrays(
     t = np.arange(K) * T0
     spans = np.minimum(T0, T - t)
     m = motion_at(traj, t)
-    q = np.array([robot.configuration(*p, qa) for p, qa in zip(m.pose, m.q_arm, strict=True)])
+    q = np.array(
+        [robot.configuration(p[0], p[1], p[2], qa) for p, qa in zip(m.pose, m.q_arm, strict=True)]
+    )
     h, w, w_arm = np.empty((K, 3)), np.empty(K), np.empty(K)
     for k in range(K):
         h[k], J = robot.kinematics(q[k])
