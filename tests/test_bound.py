@@ -220,3 +220,21 @@ def test_view_overlays_the_bound_on_another_run(bound):
     scene = build_scene(list(zip(labels, runs, strict=True)), SceneOptions(strobe=2))
     assert [entry.label for entry in scene.legend] == labels
     assert len(scene.trace_ticks) == 2 and len(scene.trace_ticks[1]) > 1
+
+
+def test_ctrl_c_keeps_the_last_iterate():
+    import signal
+
+    from mmqp.bound import BoundSolveError
+
+    def interrupt(iteration):
+        if iteration == 3:
+            signal.raise_signal(signal.SIGINT)  # as Ctrl-C: through the SIGINT handler
+
+    settings = BoundSettings(distance=1.0, v_max=V_MAX, intervals=20)
+    with pytest.raises(BoundSolveError, match="interrupted") as caught:
+        compute_bound(dataclasses.replace(SCENARIO, distance=1.0), settings, progress=interrupt)
+    run = caught.value.run
+    assert run.summary.status == "interrupted"
+    assert run.meta["bound"]["ipopt_status"] == "interrupted"
+    assert run.meta["bound"]["iterations"] >= 3 and run.summary.energy["energy"] > 0

@@ -164,7 +164,9 @@ def compute_bound(
     )
     if not solution.success:
         what = "did not converge"
-        if solution.status in INFEASIBLE_STATUSES:
+        if solution.status == "interrupted":
+            what = "was interrupted (the last iterate is kept)"
+        elif solution.status in INFEASIBLE_STATUSES:
             what = (
                 f"is infeasible: tolerance {settings.tolerance:g} m, cap {settings.v_max:g} "
                 "m/s and the limits cannot all be held"

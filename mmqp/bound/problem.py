@@ -22,10 +22,13 @@ regulariser (:data:`ACCEL_REGULARISER`) that only picks among equal-energy motio
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -368,12 +371,33 @@ def solve_bound(
     return _run_ipopt(opti, x, cost, best)
 
 
+@contextlib.contextmanager
+def _noting_interrupts(interrupts: list[int]) -> Iterator[None]:
+    """Note each Ctrl-C in ``interrupts`` (then raise it as usual), in the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def note(signum: int, frame: Any) -> None:
+        interrupts.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, note)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _run_ipopt(opti: Any, x: _Variables, cost: Any, best: dict[str, Any]) -> BoundSolution:
     """Solve; on Ctrl-C keep the last iterate the callback saw, on a failure Ipopt's."""
     started = time.perf_counter()
     status, success = "Solve_Succeeded", True
+    interrupts: list[int] = []
     try:
-        solution = opti.solve()
+        with _noting_interrupts(interrupts):
+            solution = opti.solve()
         trajectory = _trajectory(solution.value, x)
         value = float(solution.value(cost))
     except KeyboardInterrupt:
@@ -382,6 +406,8 @@ def _run_ipopt(opti: Any, x: _Variables, cost: Any, best: dict[str, Any]) -> Bou
         value = math.nan
     except RuntimeError:
         status = str(opti.stats().get("return_status", "unknown"))
+        if interrupts:
+            status = "interrupted"  # CasADi turns Ctrl-C inside Ipopt into an error
         success = status in CONVERGED_STATUSES
         trajectory = _trajectory(opti.debug.value, x)
         value = float(opti.debug.value(cost))
