@@ -299,7 +299,7 @@ def _ipopt_options(settings: BoundSettings) -> dict[str, Any]:
         "tol": settings.solver_tol,
         "print_level": 0,
         "sb": "yes",
-        "mu_strategy": "monotone",
+        "mu_strategy": "adaptive",
         # Stop once the cost has settled (ACCEPTABLE_* below) but never on a looser
         # feasibility than the strict test's: the constraints hold to solver_tol.
         "acceptable_tol": ACCEPTABLE_TOL,
