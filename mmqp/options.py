@@ -50,7 +50,7 @@ class Option:
             (one of ``choices``), ``number``/``int`` (within the range), ``bool``,
             ``vector`` (``size`` numbers within the range), ``families`` (a
             subset of ``choices``, or ``"none"``), ``length`` (a number in the
-            range, or ``"none"``), ``auto_number`` / ``auto_bool`` (a number in
+            range, ``"none"`` or one of ``words``), ``auto_number`` / ``auto_bool`` (a number in
             the range / true or false, or ``"auto"``, stored as None).
         unit: SI unit shown after the value (``"m/s"``), or ``""``.
         choices: The accepted names: a tuple, an object with ``names()`` (a
@@ -68,6 +68,7 @@ class Option:
             off (``--no-saturate``).
         metavar: Placeholder(s) in ``--help``.
         also: Other keys of the same table that set this field (``path.file``).
+        words: Words a ``length`` also accepts, stored as written (``"paper"``).
     """
 
     section: str
@@ -87,6 +88,7 @@ class Option:
     negative: str | None = None
     metavar: str | tuple[str, ...] | None = None
     also: tuple[str, ...] = ()
+    words: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -125,7 +127,8 @@ class Option:
         if self.kind == "vector":
             return f"a list of {self.size} numbers, each {number.removeprefix('a number ')}"
         if self.kind == "length":
-            return f'{number} or "{NONE_VALUE}"'
+            words = [f'"{w}"' for w in (NONE_VALUE, *self.words)]
+            return f"{', '.join([number, *words[:-1]])} or {words[-1]}"
         if self.kind == "auto_number":
             return f'{number} or "{AUTO_VALUE}"'
         return number
@@ -201,9 +204,11 @@ def _number(option: Option, name: str, value: Any, where: str) -> float:
         raise _fail(option, name, value, where) from None
 
 
-def _length(option: Option, name: str, value: Any, where: str) -> float | None:
+def _length(option: Option, name: str, value: Any, where: str) -> float | str | None:
     if value is None or (isinstance(value, str) and value.strip().lower() == NONE_VALUE):
         return None
+    if isinstance(value, str) and value.strip().lower() in option.words:
+        return value.strip().lower()
     return _number(option, name, value, where)
 
 

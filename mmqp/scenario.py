@@ -37,6 +37,7 @@ from .tracking import PLANTS
 from .weights import DEFAULT_PLATFORM_WEIGHT, WEIGHTING_NAMES
 
 __all__ = [
+    "BUDGET_PAPER",
     "DEFAULT_LIMITS",
     "LIMIT_FAMILIES",
     "ONLINE_PRIORS",
@@ -47,6 +48,9 @@ __all__ = [
 
 #: Where the ``energy-online`` law's prior comes from (:mod:`mmqp.speed_energy_prior`).
 ONLINE_PRIORS = ("auto", "ident", "table")
+
+#: The ``error_budget`` value that means "the error the paper's ROC law is predicted to have".
+BUDGET_PAPER = "paper"
 
 #: The ``prior_params`` value that means "the plant's own parameter set".
 PRIOR_PLANT = "plant"
@@ -80,6 +84,9 @@ class Scenario:
         online_prior: Where ``energy-online``'s power model starts: ``auto``,
             ``ident`` or ``table`` (:mod:`mmqp.speed_energy_prior`).
         prior_params: The parameter set that prior is for (``plant``: ``params``).
+        error_budget: Tracking-error budget of ``energy`` and ``energy-online``
+            [m], ``"paper"`` (the model's RMS error of the ROC law on the path,
+            :mod:`mmqp.speed_energy_budget`) or None (no budget).
         distance: Progress along the path at which the run stops [m], or None.
         duration: Simulated time at which the run stops [s], or None.
         T0: Control period [s].
@@ -174,6 +181,14 @@ class Scenario:
         "plant", section="speed", key="prior_params", kind="str",
         help="energy-online: parameter set its prior is for (plant: the plant's own params; "
         "or default, paper-fit, a TOML file)",
+    )  # fmt: skip
+    error_budget: float | str | None = _option(
+        BUDGET_PAPER, section="speed", key="error_budget", kind="length", unit="m", low=0.0,
+        low_open=True, words=(BUDGET_PAPER,),
+        help="energy, energy-online: cap the speed wherever the identified tracking-error "
+        "model predicts an error above this budget; paper (default): the RMS error the model "
+        "predicts for the ROC law at the same v_max and k on this path; none: no budget "
+        "(docs/energy-law.md#error-budget)",
     )  # fmt: skip
     distance: float | None = _option(
         100.0, section="run", key="distance", kind="length", unit="m", low=0.0, low_open=True,

@@ -12,7 +12,9 @@ the platform turning at Γ_p (the path's planar curvature averaged over
 satisfy u·(1 + |Γ_p|·t/2) ≤ u_max, with u_max the base's straight-line speed
 limit and t = 2·u_max/ω_max its effective track from its limits. A v_max above
 u_max is rejected by the scenario's sanity check before a run (exit 2); here it
-is only logged and the profile capped at u_max.
+is only logged and the profile capped at u_max. With an error budget
+(:mod:`mmqp.speed_energy_budget`) the speed is also capped wherever the
+identified tracking-error model predicts an error above it.
 """
 
 from __future__ import annotations
@@ -25,7 +27,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .speed import SpeedLaw
-from .speed_energy_ident import identify
+from .speed_energy_budget import budget_cap
+from .speed_energy_error import ErrorModel
+from .speed_energy_ident import identify_all
 from .speed_energy_model import PowerModel
 from .speed_energy_profile import SpeedProfile, optimal_profile
 
@@ -130,7 +134,15 @@ class EnergySpeed(SpeedLaw):
 
 
 def energy_law(
-    model: PowerModel, robot: Robot, path: Path, v_max: float, *, a_max: float = DEFAULT_ACCEL
+    model: PowerModel,
+    robot: Robot,
+    path: Path,
+    v_max: float,
+    *,
+    a_max: float = DEFAULT_ACCEL,
+    error: ErrorModel | None = None,
+    budget: float | str | None = None,
+    k: float = 1.0,
 ) -> EnergySpeed:
     """Return the energy law of a power model on a path.
 
@@ -140,10 +152,20 @@ def energy_law(
         path: The path.
         v_max: The user's speed cap [m/s].
         a_max: Acceleration limit along the path [m/s²].
+        error: The tracking-error model the budget reads (None: no budget).
+        budget: The error budget [m], ``"paper"`` or None (:mod:`mmqp.speed_energy_budget`).
+        k: The ROC law's gain (for a ``"paper"`` budget).
+
+    Raises:
+        BudgetError: A budget the robot cannot hold on the path.
     """
     s, g = platform_curvature(path)
     cap = curve_caps(robot, g, v_max)
     profile = optimal_profile(model, s, g, cap, a_max=a_max, closed=path.closed)
+    if error is not None and budget is not None:
+        free = np.interp(s, profile.s, profile.v)
+        cap = np.minimum(cap, budget_cap(error, path, s, free, budget, v_max=v_max, k=k))
+        profile = optimal_profile(model, s, g, cap, a_max=a_max, closed=path.closed)
     logger.info(
         "energy law: %.0f J modelled over %.2f m, speeds %.3g-%.3g m/s",
         profile.energy,
@@ -165,5 +187,13 @@ def make_energy_law(scenario: Scenario) -> EnergySpeed:
 
     robot = open_robot(scenario.robot)
     path = load_path(scenario.path, noise=scenario.path_noise, closed=scenario.path_closed)
-    fit = identify(scenario, robot)
-    return energy_law(fit.model, robot, path, scenario.v_max)
+    fit = identify_all(scenario, robot)
+    return energy_law(
+        fit.power.model,
+        robot,
+        path,
+        scenario.v_max,
+        error=fit.error.rms,
+        budget=scenario.error_budget,
+        k=scenario.k,
+    )

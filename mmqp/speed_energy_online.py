@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 from .errors import ParameterError
 from .speed import SpeedLaw
 from .speed_energy import DEFAULT_ACCEL, EnergySpeed, curve_caps, energy_law, platform_curvature
+from .speed_energy_ident import identify_all
 from .speed_energy_model import FIT_TERMS, PowerModel
 from .speed_energy_prior import Prior, prior_model
 from .speed_energy_profile import DEFAULT_STEP, SpeedProfile, optimal_profile
@@ -161,7 +162,8 @@ class OnlineEnergySpeed(SpeedLaw):
             noise=POWER_NOISE,
         )
         self._grid_s, self._grid_g = platform_curvature(path)
-        self._grid_cap = curve_caps(robot, self._grid_g, base.v_max)
+        budgeted = np.interp(self._grid_s, base.profile.s, base.profile.cap)
+        self._grid_cap = np.minimum(curve_caps(robot, self._grid_g, base.v_max), budgeted)
         self._length, self._closed = float(path.length), bool(path.closed)
         self._plan: tuple[float, SpeedProfile] | None = None
         self._plan_model = prior.model
@@ -308,5 +310,9 @@ def make_online_law(scenario: Scenario) -> OnlineEnergySpeed:
     robot = open_robot(scenario.robot)
     path = load_path(scenario.path, noise=scenario.path_noise, closed=scenario.path_closed)
     prior = prior_model(scenario, robot)
-    base = energy_law(prior.model, robot, path, scenario.v_max)
+    error = None if scenario.error_budget is None else identify_all(scenario, robot).error.rms
+    base = energy_law(
+        prior.model, robot, path, scenario.v_max, error=error, budget=scenario.error_budget,
+        k=scenario.k,
+    )  # fmt: skip
     return OnlineEnergySpeed(base, prior, robot, path, scenario.forgetting)

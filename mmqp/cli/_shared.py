@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import math
+from collections.abc import Callable
 from typing import Any
 
 from ..errors import MmqpError
@@ -94,6 +95,23 @@ def _length(text: str) -> float | None:
         ) from None
 
 
+def _length_or_word(words: tuple[str, ...]) -> Callable[[str], float | str | None]:
+    """Return the parser of a ``length`` that also takes ``words``."""
+
+    def parse(text: str) -> float | str | None:
+        if text.strip().lower() in words:
+            return text.strip().lower()
+        try:
+            return _length(text)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not accepted; accepted: a number, {NONE_VALUE} or "
+                + " or ".join(words)
+            ) from None
+
+    return parse
+
+
 def _auto_number(text: str) -> float | None:
     """Parse a number, or ``auto``."""
     if text.strip().lower() == AUTO_VALUE:
@@ -163,7 +181,7 @@ def add_option(parser: Any, name: str, *, help: str | None = None) -> argparse.A
     elif option.kind == "int":
         kwargs["type"] = int
     elif option.kind == "length":
-        kwargs["type"] = _length
+        kwargs["type"] = _length_or_word(option.words) if option.words else _length
     elif option.kind == "auto_number":
         kwargs.update(type=_auto_number, metavar=f"X|{AUTO_VALUE}")
     elif option.kind == "auto_bool":  # one flag for true, its `negative` for false
