@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from .speed import SpeedLaw
 from .speed_energy_budget import budget_cap
-from .speed_energy_error import ErrorModel
+from .speed_energy_error import ErrorFit
 from .speed_energy_ident import identify_all
 from .speed_energy_model import PowerModel
 from .speed_energy_profile import SpeedProfile, optimal_profile
@@ -140,7 +140,7 @@ def energy_law(
     v_max: float,
     *,
     a_max: float = DEFAULT_ACCEL,
-    error: ErrorModel | None = None,
+    error: ErrorFit | None = None,
     budget: float | str | None = None,
     k: float = 1.0,
 ) -> EnergySpeed:
@@ -152,7 +152,7 @@ def energy_law(
         path: The path.
         v_max: The user's speed cap [m/s].
         a_max: Acceleration limit along the path [m/s²].
-        error: The tracking-error model the budget reads (None: no budget).
+        error: The tracking-error model's fit the budget reads (None: no budget).
         budget: The error budget [m], ``"paper"`` or None (:mod:`mmqp.speed_energy_budget`).
         k: The ROC law's gain (for a ``"paper"`` budget).
 
@@ -193,7 +193,7 @@ def make_energy_law(scenario: Scenario) -> EnergySpeed:
         robot,
         path,
         scenario.v_max,
-        error=fit.error.rms,
+        error=fit.error,
         budget=scenario.error_budget,
         k=scenario.k,
     )

@@ -22,8 +22,9 @@ weights each stretch ds by its duration ds/v, as the run's RMS error weights
 each tick.
 
 A number below what the model predicts at the programme's slowest speed
-(:data:`~mmqp.speed_energy_profile.MIN_SPEED`) somewhere on the path is
-rejected with one line (:class:`BudgetError`, exit 2 from the CLI).
+(:data:`~mmqp.speed_energy_profile.MIN_SPEED`) somewhere on the path, or
+below the model's own RMS residual (a budget it cannot resolve), is rejected
+with one line (:class:`BudgetError`, exit 2 from the CLI).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ParameterError
-from .speed_energy_error import ErrorModel, error_features
+from .speed_energy_error import ErrorFit, ErrorModel, error_features
 from .speed_energy_profile import MIN_SPEED
 
 if TYPE_CHECKING:
@@ -126,7 +127,7 @@ def _level_for(
 
 
 def budget_cap(
-    model: ErrorModel,
+    fit: ErrorFit,
     path: Path,
     s: NDArray[np.float64],
     free: NDArray[np.float64],
@@ -138,7 +139,7 @@ def budget_cap(
     """Return the error budget's speed caps (N,) [m/s] at arc lengths s.
 
     Args:
-        model: The error model (of the RMS error).
+        fit: The error model's fit (its RMS model is used; its residual bounds a budget).
         path: The path.
         s: (N,) arc lengths [m] where the caps are wanted (one lap).
         free: (N,) the law's speeds there without a budget [m/s] (for ``"paper"``;
@@ -150,6 +151,7 @@ def budget_cap(
     Raises:
         BudgetError: A number the robot cannot hold on the path.
     """
+    model = fit.rms
     _, g, dg = _features(path, s)
     free = np.asarray(free, dtype=float)
     if budget == PAPER:
@@ -164,12 +166,13 @@ def budget_cap(
         )
     else:
         level = float(budget)
-        floor = float(np.max(model.error(MIN_SPEED, g, dg)))
-        if level < floor:
+        slowest = float(np.max(model.error(MIN_SPEED, g, dg)))
+        if level < max(slowest, fit.rms_residual):
             raise BudgetError(
-                f"error_budget = {level:g} is not accepted; accepted: at least {floor:.3g} m "
-                f"on path {path.name!r} (what the error model predicts at the slowest speed, "
-                f"{MIN_SPEED} m/s)"
+                f"error_budget = {level:g} is not accepted; accepted: at least "
+                f"{max(slowest, fit.rms_residual):.3g} m on path {path.name!r} (the larger of "
+                f"the error model's prediction at the slowest speed, {MIN_SPEED} m/s, and its "
+                "RMS residual)"
             )
     cap = model.speed_cap(level, g, dg, float(np.max(free)))
     return np.maximum(cap, MIN_SPEED)

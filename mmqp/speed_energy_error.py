@@ -251,8 +251,10 @@ def fit_error_model(samples: Sequence[ErrorSample]) -> ErrorFit:
     speeds = np.unique(np.round(v / SPEED_RESOLUTION)).size
     curves = np.unique(np.round(g / _CURVATURE_RESOLUTION)).size
     A = _design(v, g, dg)
-    cond = np.linalg.cond(A / np.linalg.norm(A, axis=0)) if v.size >= A.shape[1] else np.inf
-    if speeds < MIN_ERROR_SPEEDS or curves < 2 or not np.isfinite(cond) or cond > MAX_CONDITION:
+    norms = np.linalg.norm(A, axis=0)
+    enough = speeds >= MIN_ERROR_SPEEDS and curves >= 2 and bool(np.all(norms > 0.0))
+    cond = np.linalg.cond(A / norms) if enough and v.size >= A.shape[1] else np.inf
+    if not enough or not np.isfinite(cond) or cond > MAX_CONDITION:
         raise IdentificationError(
             f"error samples = {speeds} speeds and {curves} curvatures is not accepted; "
             f"accepted: at least {MIN_ERROR_SPEEDS} speeds and 2 curvatures that separate "

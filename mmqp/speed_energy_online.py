@@ -310,7 +310,7 @@ def make_online_law(scenario: Scenario) -> OnlineEnergySpeed:
     robot = open_robot(scenario.robot)
     path = load_path(scenario.path, noise=scenario.path_noise, closed=scenario.path_closed)
     prior = prior_model(scenario, robot)
-    error = None if scenario.error_budget is None else identify_all(scenario, robot).error.rms
+    error = None if scenario.error_budget is None else identify_all(scenario, robot).error
     base = energy_law(
         prior.model, robot, path, scenario.v_max, error=error, budget=scenario.error_budget,
         k=scenario.k,

@@ -176,7 +176,15 @@ def test_dynamic_run_with_a_cached_model_completes(tmp_path, monkeypatch, paper)
     folder = tmp_path / "cache" / "energy-law"
     folder.mkdir(parents=True)
     model = PowerModel(p0=10.0, c1=120.0, c2=90.0, mass=60.0)  # cruise at 1/3 m/s
-    record = {"model": model.to_dict(), "rms_residual": 0.0, "max_residual": 0.0, "samples": 0}
+    still = {"e0": 0.0, "e1": 0.0, "e2": 0.0, "e3": 0.0}  # no error: the budget never binds
+    error = {"rms": still, "max": still, "rms_residual": 0.0, "max_residual": 0.0, "samples": 0}
+    record = {
+        "model": model.to_dict(),
+        "rms_residual": 0.0,
+        "max_residual": 0.0,
+        "samples": 0,
+        "error": error,
+    }
     (folder / f"{cache_key(scenario, paper)}.json").write_text(json.dumps(record))
     out = tmp_path / "run"
     code = main(
