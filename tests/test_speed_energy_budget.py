@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -9,6 +11,7 @@ from hypothesis import strategies as st
 
 from mmqp.build import build
 from mmqp.cli import main
+from mmqp.config import load_scenario
 from mmqp.errors import ConfigError
 from mmqp.presets import load_path
 from mmqp.scenario import Scenario
@@ -22,7 +25,7 @@ from mmqp.speed_energy_error import (
     error_features,
     fit_error_model,
 )
-from mmqp.speed_energy_ident import identify_all
+from mmqp.speed_energy_ident import cache_key, identify_all
 from mmqp.speed_energy_model import IdentificationError, PowerModel
 
 # Coefficients of the order identified on the paper robot (docs/energy-law.md).
@@ -134,11 +137,21 @@ def test_an_impossible_budget_is_one_line(paper, flower, budget):
     assert str(info.value).startswith(f"error_budget = {budget:g} is not accepted; accepted:")
 
 
-def test_an_impossible_budget_exits_2(capsys):
+def test_an_impossible_budget_exits_2(capsys, tmp_path, monkeypatch, paper):
+    """From the CLI, with the models read from a cache written here (nothing identified)."""
+    monkeypatch.setenv("MMQP_CACHE_DIR", str(tmp_path / "cache"))
+    folder = tmp_path / "cache" / "energy-law"
+    folder.mkdir(parents=True)
+    error = {"rms": KNOWN.to_dict(), "max": KNOWN.to_dict(), "rms_residual": 5e-5,
+             "max_residual": 1e-4, "samples": 20}  # fmt: skip
+    record = {"model": POWER.to_dict(), "rms_residual": 0.0, "max_residual": 0.0,
+              "samples": 12, "error": error}  # fmt: skip
+    (folder / f"{cache_key(Scenario(), paper)}.json").write_text(json.dumps(record))
     code = main(["run", "--path", "flower", "--speed-law", "energy", "--error-budget", "1e-9",
                  "--distance", "1", "--no-progress"])  # fmt: skip
     assert code == 2
-    assert "error_budget = 1e-09 is not accepted" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "error_budget = 1e-09 is not accepted; accepted: at least 5e-05 m" in err
 
 
 @pytest.mark.parametrize("value", [-1.0, 0.0, "roc", True])
@@ -153,6 +166,23 @@ def test_option_words_and_numbers():
     assert Scenario().error_budget == "paper"
     assert Scenario(error_budget="none").error_budget is None
     assert Scenario(error_budget=0.001).error_budget == 0.001
+
+
+@pytest.mark.parametrize(
+    ("text", "want"), [('"paper"', "paper"), ('"none"', None), ("0.0004", 0.0004)]
+)
+def test_toml_takes_the_budget_in_the_speed_table(tmp_path, text, want):
+    file = tmp_path / "run.toml"
+    file.write_text(f'[speed]\nlaw = "energy"\nerror_budget = {text}\n')
+    assert load_scenario(file).error_budget == want
+
+
+def test_toml_rejects_a_bad_budget_in_one_line(tmp_path):
+    file = tmp_path / "run.toml"
+    file.write_text('[speed]\nerror_budget = "roc"\n')
+    with pytest.raises(ConfigError) as info:
+        load_scenario(file)
+    assert "\n" not in str(info.value) and "error_budget" in str(info.value)
 
 
 def test_cli_rejects_a_bad_budget(capsys):
