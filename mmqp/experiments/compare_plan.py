@@ -25,6 +25,7 @@ from .keys import cell_key
 __all__ = [
     "CONSTANT_SPEED_LAWS",
     "DEFAULT_DISTANCE",
+    "MATRIX_FALLBACK",
     "MATRIX_LIMITS",
     "OPEN_PATH_MARGIN",
     "PAPER_LAW",
@@ -45,6 +46,11 @@ __all__ = [
 #: Bound families of every cell of the matrix.
 MATRIX_LIMITS = ("velocity", "position")
 
+#: What a QP cell does on a tick with no solution within its bounds: one infeasible
+#: tick (the energy-weighted QP on the chair, with the energy law) would otherwise
+#: stop the whole cell; the slack keeps it running and the table counts it.
+MATRIX_FALLBACK = "slack"
+
 
 @dataclass(frozen=True)
 class Variant:
@@ -56,6 +62,9 @@ class Variant:
         resolver: Scenario ``resolver``.
         weights: Scenario ``weights``.
         limits: Scenario ``limits`` (bound families).
+        fallback: Scenario ``fallback``: what a QP does on a tick its bounds make
+            infeasible (``slack``: solve again with the task slack, logged as
+            ``fallback-slack`` and counted in the slack column; ``pinv`` ignores it).
     """
 
     name: str
@@ -63,6 +72,7 @@ class Variant:
     resolver: str
     weights: str
     limits: tuple[str, ...] = MATRIX_LIMITS
+    fallback: str = MATRIX_FALLBACK
 
 
 #: The resolver variants, the reference first.
@@ -235,6 +245,7 @@ def compare_plan(
                     resolver=v.resolver,
                     weights=v.weights,
                     limits=v.limits,
+                    fallback=v.fallback,
                     distance=float(distance),
                     duration=None,
                 )
