@@ -5,9 +5,11 @@
   tracking, and on the dynamic plant (velocity loops, ground forces, energy
   meter). The real-time factor is simulated time over wall time of
   ``simulate`` (building the scenario excluded). Target: dynamic ≥ 50×.
-* ``compare``: the whole default ``mmqp compare`` matrix (4 resolvers × 2 speed
-  laws × 4 paths, 30 m each, on local processes, plots and report included),
-  wall time from the plan to the written report.
+* ``compare``: the whole default ``mmqp compare`` matrix (the variants × speed
+  laws × paths of :mod:`mmqp.experiments.compare_plan`, 72 cells of 30 m since
+  ``qp-power``, ``mpc`` and the energy law joined it; 32 when the ≤ 12 s target
+  was set), on local processes, plots and report included, wall time from the
+  plan to the written report.
 """
 
 from __future__ import annotations
