@@ -12,6 +12,7 @@ Target (issue 12): p99 < T0 = 50 ms on every path measured.
 from __future__ import annotations
 
 import gc
+import math
 import time
 
 import numpy as np
@@ -26,6 +27,9 @@ __all__ = ["MPC_PATHS", "measure_mpc"]
 #: Paths timed: experiment 1's ellipse and the chair (the sharpest corners).
 MPC_PATHS = ("ellipse", "chair")
 
+#: Slowest mean progress [m/s] a timed run may make before it counts as stalled.
+MIN_PROGRESS_SPEED = 0.02
+
 
 def _ticks(path: str, distance: float) -> tuple[np.ndarray, dict]:
     """Time every controller tick of one kinematic run; return the times [s] and the scenario."""
@@ -36,9 +40,15 @@ def _ticks(path: str, distance: float) -> tuple[np.ndarray, dict]:
     sim = build(scenario)
     ctrl, robot, q = sim.controller, sim.robot, sim.q0
     s_prev, v_prev, times = 0.0, None, []
+    max_ticks = math.ceil(distance / (MIN_PROGRESS_SPEED * sim.scenario.T0))
     gc.disable()
     try:
         while s_prev < distance:
+            if len(times) >= max_ticks:
+                raise RuntimeError(
+                    f"mpc bench on {path!r}: {s_prev:.2f} of {distance:g} m after "
+                    f"{max_ticks} ticks: the run stalled"
+                )
             start = time.perf_counter()
             tick = ctrl.step(q, s_prev, v_prev)
             times.append(time.perf_counter() - start)

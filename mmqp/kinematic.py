@@ -19,7 +19,7 @@ servos sustains with position, velocity and current read back every tick.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -106,7 +106,7 @@ def task_reference(
     return v_d * tangent + error_weights(W_m, error) * error / T0
 
 
-def _compiled_tick(path: Path, gains: np.ndarray) -> tuple | None:
+def _compiled_tick(path: Path, gains: np.ndarray) -> tuple[Any, ...] | None:
     """What :meth:`KinematicController._reference` hands the compiled tick, or None.
 
     None when ``path`` is not a :class:`~mmqp.path.Path` or redefines

@@ -157,8 +157,8 @@ class Scenario:
     )  # fmt: skip
     speed_law: str = _option(
         "roc", section="speed", key="law", kind="choice", choices=SPEED_LAWS,
-        help="speed law (energy identifies the robot's power model on first use, about 2 "
-        "minutes, then reads it from its cache; docs/energy-law.md)",
+        help="speed law (energy identifies the robot's power and error models on first use, "
+        "20 short runs, then reads them from its cache; docs/energy-law.md)",
     )  # fmt: skip
     v_max: float = _option(
         0.5, section="speed", key="v_max", unit="m/s", low=0.0, low_open=True,
@@ -228,7 +228,7 @@ class Scenario:
     power_v0_weight: float = _option(
         DEFAULT_V0_WEIGHT, section="resolver", key="power_v0_weight", low=0.0,
         low_open=True, unit="W/(m/s)² or W/(rad/s)²",
-        help="weight ε of the term ε·½|v − v0|² of --resolver qp-power (its power terms "
+        help="weight ε of the term ε·½‖v − v0‖² of --resolver qp-power (its power terms "
         "are in W; below the default the per-tick minimiser loses the path)",
     )  # fmt: skip
     limits: tuple[str, ...] = _option(

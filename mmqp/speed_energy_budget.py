@@ -166,7 +166,7 @@ def budget_cap(
         )
     else:
         level = float(budget)
-        slowest = float(np.max(model.error(MIN_SPEED, g, dg)))
+        slowest = float(np.max(model.growing().error(MIN_SPEED, g, dg)))  # as speed_cap sees it
         if level < max(slowest, fit.rms_residual):
             raise BudgetError(
                 f"error_budget = {level:g} is not accepted; accepted: at least "

@@ -181,7 +181,7 @@ class ErrorModel:
             curvature_rate: (M,) Γ' [1/m²].
             v_max: Upper end of the search [m/s].
         """
-        grow = ErrorModel(self.e0, max(self.e1, 0.0), max(self.e2, 0.0), max(self.e3, 0.0))
+        grow = self.growing()
         g = np.asarray(curvature, dtype=float)
         dg = np.asarray(curvature_rate, dtype=float)
         low = np.zeros_like(g)
@@ -194,6 +194,10 @@ class ErrorModel:
             high = np.where(ok, high, mid)
         cap = np.where(inside, float(v_max), low)
         return np.where(grow.error(0.0, g, dg) > budget, 0.0, cap)
+
+    def growing(self) -> ErrorModel:
+        """Return the model with the coefficients of v clipped at 0 (what the caps use)."""
+        return ErrorModel(self.e0, max(self.e1, 0.0), max(self.e2, 0.0), max(self.e3, 0.0))
 
     def to_dict(self) -> dict[str, float]:
         """Return the coefficients as a JSON-ready dict."""

@@ -15,7 +15,8 @@ grouped in windows of :data:`WINDOW_TICKS`; a window gives one RLS sample:
 the mean of the regressors (1, v, v², Γ_p·v, Γ_p²·v²), with Γ_p the platform
 curvature the ``energy`` law plans with (the path's planar curvature averaged
 over 1 m, looked up at s), against the mean power minus the kinetic term
-m·max(a, 0)·v̄, a = (v_end² − v_start²)/(2·Δs) over the window (m is not fitted).
+m·max(a, 0)·v̄, a = d(v²/2)/ds the slope of a least-squares line through the
+window's v²/2 against s (m is not fitted).
 The model is linear in its coefficients, so the window means obey it exactly.
 
 **Too little excitation.** The RLS forgets the data (factor λ =
@@ -97,7 +98,7 @@ POWER_NOISE = 2.0
 #: Prior standard deviation as a share of each coefficient's magnitude.
 PRIOR_SHARE = 0.3
 
-#: Least prior standard deviation of p0, c1, c2, d1, d2 [W, W·s/m, W·s²/m², W·s, W·s²·m].
+#: Least prior standard deviation of p0, c1, c2, d1, d2 [W, W·s/m, W·s²/m², W·s, W·s²].
 PRIOR_FLOOR = (5.0, 20.0, 20.0, 10.0, 10.0)
 
 #: Relative RMS change of modelled power over the path ahead that triggers a re-plan.
@@ -226,10 +227,12 @@ class OnlineEnergySpeed(SpeedLaw):
         s_w, v_w, p_w = data[:, 0], np.maximum(data[:, 1], 0.0), data[:, 2]
         g_w = np.interp(self._wrap(s_w), self._grid_s, self._grid_g)
         if float(s_w[-1] - s_w[0]) <= 0.0:
+            self._maybe_replan(float(s_w[-1]))  # no fit update; a stale plan is still renewed
             return
         accel = float(np.polyfit(s_w, 0.5 * v_w * v_w, 1)[0])  # a = d(v²/2)/ds
         if abs(accel) > STEADY_ACCEL or float(np.ptp(g_w)) > STEADY_CURVATURE:
             self.skipped += 1
+            self._maybe_replan(float(s_w[-1]))
             return
         phi = regressors(v_w, g_w).mean(axis=0)
         self._fit.update(phi, float(p_w.mean()) - self._mass * max(accel, 0.0) * float(v_w.mean()))
@@ -309,8 +312,10 @@ def make_online_law(scenario: Scenario) -> OnlineEnergySpeed:
 
     robot = open_robot(scenario.robot)
     path = load_path(scenario.path, noise=scenario.path_noise, closed=scenario.path_closed)
-    prior = prior_model(scenario, robot)
+    # The budget's error model first: its identification fills the cache that an
+    # ``auto`` prior reads, so the prior is the same on the first run and the next.
     error = None if scenario.error_budget is None else identify_all(scenario, robot).error
+    prior = prior_model(scenario, robot)
     base = energy_law(
         prior.model, robot, path, scenario.v_max, error=error, budget=scenario.error_budget,
         k=scenario.k,

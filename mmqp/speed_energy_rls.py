@@ -111,7 +111,7 @@ class RecursiveFit:
     @property
     def covariance(self) -> NDArray[np.float64]:
         """(n, n) the estimate's covariance (S + R₀)⁻¹, bounded by R₀⁻¹."""
-        return np.linalg.inv(self._S + self._info0)
+        return np.asarray(np.linalg.inv(self._S + self._info0), dtype=np.float64)
 
     def update(self, phi: NDArray[np.float64], y: float) -> NDArray[np.float64]:
         """Add one measurement y = φᵀθ + noise and return the new estimate (n,).

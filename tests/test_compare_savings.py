@@ -206,9 +206,9 @@ def test_headline_cells_hold_the_baselines_and_the_best_saver(matrix):
         assert set(ids.values()) <= cells
     savers = [r for r in matrix.rows if r.cell.id not in set(matrix.baselines[PATH].values())
               and r.vs_paper[BUS] is not None and abs(r.vs_paper[BUS]) > 1e-9]  # fmt: skip
-    if savers:
-        best = max(savers, key=lambda r: r.vs_paper[BUS])
-        assert best.cell.id in cells
+    assert savers, "the fixture matrix has cells besides its baselines that save or spend"
+    best = max(savers, key=lambda r: r.vs_paper[BUS])
+    assert best.cell.id in cells
 
 
 def test_with_bounds_the_table_and_csv_gain_the_ratio(matrix, bound_dir):

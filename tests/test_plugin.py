@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+from mmqp.resolve import RESOLVERS
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -132,5 +134,6 @@ def test_without_the_plugin_the_names_are_refused_in_one_line(tmp_path):
     done = _mmqp(dict(os.environ), "run", "--resolver", "damped", "--plant", "kinematic")
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
-        "mmqp run: error: resolver = 'damped' is not accepted; accepted: one of pinv, qp"
+        "mmqp run: error: resolver = 'damped' is not accepted; accepted: one of "
+        + ", ".join(e.name for e in RESOLVERS.entries() if e.origin == "mmqp")
     ]

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from mmqp.cli import main
 from mmqp.config import scenario_from_toml
 from mmqp.energy import EnergyModel
-from mmqp.errors import ConfigError, MmqpError, ParameterError
+from mmqp.errors import ConfigError, ParameterError
 from mmqp.plant import Plant, PlantOptions
 from mmqp.plant.ground import yaw_factor
 from mmqp.resolve import RESOLVERS, Bounds, PowerQP
@@ -71,12 +71,11 @@ def test_kkt_conditions_on_random_ticks(paper, seed, slack):
     b = rng.normal(0.0, 0.3, 3)
     v0 = rng.normal(0.0, 0.3, paper.n)
     limit = rng.uniform(0.2, 2.0, paper.n)
-    bounds = Bounds(-limit, limit * rng.uniform(0.3, 1.0, paper.n))
-    try:
-        x, P, c, A, rhs, lb, ub, ws = _kkt(qp, J, b, v0, bounds, slack)
-    except MmqpError:
-        assert not slack  # without a slack a tight box may make the task infeasible
-        return
+    lower, upper = -limit, limit * rng.uniform(0.3, 1.0, paper.n)
+    if not slack:  # widen the box round a point of J v = b, so the exact task is feasible
+        v_task = np.linalg.lstsq(J, b, rcond=None)[0]
+        lower, upper = np.minimum(lower, v_task - 0.01), np.maximum(upper, v_task + 0.01)
+    x, P, c, A, rhs, lb, ub, ws = _kkt(qp, J, b, v0, Bounds(lower, upper), slack)
     scale = 1.0 + np.abs(c).max()
     # primal feasibility
     np.testing.assert_allclose(A @ x, rhs, atol=1e-8 * scale)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections.abc import Callable
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -42,7 +43,7 @@ BOUND_KIND = "bound"
 INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed")
 
 #: Scenario options the reduced model does not represent, with their neutral values.
-_UNMODELLED = {"mass_scale": 1.0, "disturbance": 0.0}
+_UNMODELLED = MappingProxyType({"mass_scale": 1.0, "disturbance": 0.0})
 
 
 class BoundSolveError(MmqpError):

@@ -18,6 +18,7 @@ joints q_arm (n_arm,) [rad or m]:
 
 from __future__ import annotations
 
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -31,7 +32,7 @@ if TYPE_CHECKING:
 __all__ = ["SymbolicKinematics", "symbolic_kinematics"]
 
 #: Pinocchio joint types by axis letter.
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+_AXES = MappingProxyType({"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)})
 
 
 class SymbolicKinematics(NamedTuple):

@@ -38,7 +38,7 @@ robot's dynamics and meters the energy its eight motors draw.
 
 EPILOG = """\
 examples:
-  mmqp compare                          the main job: pinv vs QP energy on 4 paths, 2 laws
+  mmqp compare                          the main job: 6 resolvers x 3 speed laws on 4 paths
   mmqp compare --quick                  a compact subset (under a minute)
   mmqp paper                            the paper's experiments 1-3 beside its tables
   mmqp bound ellipse --distance 30      the least energy to cover 30 m of the ellipse

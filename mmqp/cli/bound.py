@@ -145,7 +145,7 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     try:
         result = compute_bound(scenario, settings, progress=bar.update_to)
     except BoundSolveError as exc:
-        bar.close()
+        bar.close()  # before the messages (closing twice is harmless)
         if exc.run is not None:
             save_run(exc.run, out)
             print(f"saved the last iterate in {out}", file=sys.stderr)
@@ -154,7 +154,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
         if status == "interrupted":
             return EXIT_INTERRUPTED
         return EXIT_BAD_INPUT if status in INFEASIBLE_STATUSES else EXIT_FAILED
-    bar.close()
+    finally:
+        bar.close()  # on any other error or Ctrl-C too, so the one-line error stands alone
     save_run(result.run, out)
     title = f"bound of {scenario.robot} on {args.path}: {settings.distance:g} m, v_max "
     title += f"{settings.v_max:g} m/s, tolerance {settings.tolerance * 1e3:g} mm"

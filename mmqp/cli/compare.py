@@ -106,9 +106,10 @@ def _add_uncertainty_flags(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help="re-run the headline cells (each path's paper-law cell, best constant-speed "
-        "pinv cell and best saver) over N (≥ 2) Latin-hypercube samples of the estimated "
-        "constants (mmqp params) and report each saving's median, 5-95 %% interval, "
-        "same-sign share and drivers (uncertainty.json, plots/tornado.png)",
+        "pinv cell, best saver and best fair saver) over N (≥ 2) Latin-hypercube "
+        "samples of the estimated constants (mmqp params) and report each saving's "
+        "median, 5-95 %% interval, same-sign share and drivers (uncertainty.json, "
+        "plots/tornado.png)",
     )
     p.add_argument(
         "--uncertainty-quick",
@@ -172,13 +173,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     from ..config import compose_scenario, load_scenario_fields
     from ..experiments.compare import (
-        FigureDrawer,
         compare_plan,
         format_compare_table,
         load_bounds,
         run_compare,
         write_compare,
     )
+    from ..experiments.compare_drawing import FigureDrawer
     from ..outputs import check_results_folder
 
     fields = load_scenario_fields(args.config) if args.config is not None else {}

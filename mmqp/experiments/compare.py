@@ -11,6 +11,8 @@ variant        what                                      resolver  weights     l
 ``qp``         its QP mirror, bounds as constraints      qp        identity    velocity, position
 ``qp-platform`` the QP, platform motion 4× costlier      qp        platform    velocity, position
 ``qp-energy``  the QP, W from the actuators' losses      qp        energy      velocity, position
+``qp-power``   the QP of least modelled electrical power qp-power  identity    velocity, position
+``mpc``        receding horizon, energy-weighted         mpc       energy      velocity, position
 =============  ========================================  ========  ==========  ===================
 
 × speed laws :data:`SPEED_LAWS` (``constant``, ``roc``, ``energy``) × paths

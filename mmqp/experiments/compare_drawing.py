@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any
 
 from ..io import load_run
@@ -50,11 +51,11 @@ PNG = tuple[str, str, bytes]
 BOUND_COLOR = "k"
 
 #: Line colour of each speed law in the speed figure.
-LAW_COLORS = {"roc": "tab:blue", "energy": "tab:red", "constant": "tab:gray"}
+LAW_COLORS = MappingProxyType({"roc": "tab:blue", "energy": "tab:red", "constant": "tab:gray"})
 
 #: Line style of each speed law in the speed figure (constant dotted: it can lie under
 #: the energy law's line where that one is at the cap).
-LAW_STYLES = {"constant": ":"}
+LAW_STYLES = MappingProxyType({"constant": ":"})
 
 
 def _runs(rows: Sequence[Any]) -> dict[str, Run]:
@@ -165,7 +166,7 @@ class FigureDrawer:
     """
 
     def __init__(self, cells: Sequence[CompareCell], bounds: Sequence[Bound] = ()) -> None:
-        self._left = {}
+        self._left: dict[str, int] = {}
         for cell in cells:
             self._left[cell.path] = self._left.get(cell.path, 0) + 1
         self._rows: dict[str, list[Any]] = {path: [] for path in self._left}

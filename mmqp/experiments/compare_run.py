@@ -215,7 +215,8 @@ def annotate(
         base = baselines[row.cell.path]
         sc = row.cell.scenario
         if bounds and row.cell.path not in matched:
-            matched[row.cell.path] = match_bound(bounds, row.cell.path, sc.v_max, sc.distance)
+            distance = sc.distance if sc.distance is not None else 0.0  # cells always have one
+            matched[row.cell.path] = match_bound(bounds, row.cell.path, sc.v_max, distance)
         bound = matched.get(row.cell.path, (None, None))[0]
         scopes = {s: row.scope_energy(s) for s in SCOPES}
         ratio = bound_ratios(scopes, row.value("distance"), bound) if bounds else _EMPTY

@@ -21,13 +21,15 @@ Compiled on first use and cached on disk (``cache=True``).
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 from numba import njit
 
 __all__ = ["GROUND_MODEL_CODES", "base_arc", "ground_power", "period_records", "segment_matrix"]
 
 #: :func:`ground_power`'s code of each ground model's yaw factor: none, tanh, combined slip.
-GROUND_MODEL_CODES = {"none": 0, "kozlowski": 1, "slip": 1, "combined-slip": 2}
+GROUND_MODEL_CODES = MappingProxyType({"none": 0, "kozlowski": 1, "slip": 1, "combined-slip": 2})
 
 #: Index of ω in v = [u, ω, q̇_arm] (:data:`mmqp.plant.drive.YAW`).
 _YAW = 1

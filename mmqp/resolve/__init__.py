@@ -52,7 +52,7 @@ RESOLVERS.register(
 RESOLVERS.register(
     "qp-power",
     "mmqp.resolve.power:from_scenario",
-    doc="the QP of least modelled electrical power, v0 at low weight",
+    doc="the QP of least modelled electrical power, with a pull towards v0",
 )
 
 RESOLVERS.register(

@@ -48,7 +48,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -133,7 +133,7 @@ class RecedingHorizon(Resolver):
         *,
         fallback: str = "raise",
         slack_weight: float = MPC_SLACK_WEIGHT,
-        settings: dict | None = None,
+        settings: dict[str, Any] | None = None,
         proximal_weight: float = DEFAULT_PROXIMAL,
     ) -> None:
         if weights is not None:

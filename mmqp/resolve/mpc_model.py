@@ -106,7 +106,7 @@ def step_jacobians(s: np.ndarray, v: np.ndarray, dt: float) -> tuple[np.ndarray,
     return A, B
 
 
-def _ee(robot: Robot, s: np.ndarray, v: np.ndarray) -> tuple:
+def _ee(robot: Robot, s: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, ...]:
     """Return q, h (3,), J (3, n), H (3, ns), D (3, ns) at state s for the nominal input v."""
     q = config_of(robot, s)
     h, J = robot.kinematics(q)
