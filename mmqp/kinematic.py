@@ -214,6 +214,8 @@ class KinematicController:
         self._global: GlobalSearch | None = None  # built on the first re-search
         resolver.bind(self)  # the resolver hooks (mmqp.resolve.base): observe only if overridden
         self._observe = None if type(resolver).observe is Resolver.observe else resolver.observe
+        speed = type(resolver).task_speed
+        self._task_speed = None if speed is Resolver.task_speed else resolver.task_speed
         self._tick = _compiled_tick(path, self.gains)
 
     def _reference(
@@ -301,6 +303,8 @@ class KinematicController:
             s_d, sample, error = self._research(h, float(s_prev), s_d, sample, error)
             (cx, cy, cz) = (error_weights(self.gains, error) * error / self.T0).tolist()
         v_d = self.speed_law.at(s_d, sample.curvature)
+        if self._task_speed is not None:  # a resolver that plans the timing (mpc_speed)
+            v_d = self._task_speed(v_d)
         if not self.path.closed:  # approach an open end without overshoot: land on it
             v_d = min(v_d, max(self.path.length - s_d, 0.0) / self.T0)
         tx, ty, tz = sample.tangent.tolist()  # eq. (7), the operations of task_reference

@@ -29,7 +29,14 @@ from .options import Option, convert
 from .param_sets import check_parameter_set
 from .plant.options import GROUND_MODELS
 from .resolve import DEFAULT_BACKEND, FALLBACKS, RESOLVERS
-from .resolve.mpc_options import DEFAULT_HORIZON, DEFAULT_PROXIMAL, DEFAULT_STEPS, MAX_STEPS
+from .resolve.mpc_options import (
+    DEFAULT_HORIZON,
+    DEFAULT_PROXIMAL,
+    DEFAULT_SPEED,
+    DEFAULT_STEPS,
+    MAX_STEPS,
+    SPEED_CHOICES,
+)
 from .resolve.power_defaults import DEFAULT_V0_WEIGHT
 from .secondary import SECONDARIES
 from .speed import SPEED_LAWS
@@ -110,6 +117,9 @@ class Scenario:
         mpc_steps: Steps over that horizon (1: this tick alone, eq. (11)'s QP mirror).
         mpc_proximal: Weight μ ≥ 0 of the pull of each planned step towards the
             shifted previous plan (with more than one step; 0: none).
+        mpc_speed: How the ``mpc`` resolver times its plan: ``law`` (the speed
+            law's v_d), ``slower`` (it chooses each later step's speed in
+            [0, v_d]) or ``vmax`` (in [0, v_max]).
         plant: A registered plant (``dynamic``: rigid-body dynamics, servo
             velocity loops, skid-steer ground forces, energy meter;
             ``kinematic``: v = v_c, not metered).
@@ -258,6 +268,11 @@ class Scenario:
         DEFAULT_PROXIMAL, section="resolver", key="mpc_proximal", low=0.0,
         help="weight of the pull of --resolver mpc's plan towards its previous one, against "
         "chatter (0: none)",
+    )  # fmt: skip
+    mpc_speed: str = _option(
+        DEFAULT_SPEED, section="resolver", key="mpc_speed", kind="choice", choices=SPEED_CHOICES,
+        help="how --resolver mpc times its plan: law (the speed law's v_d), slower (it "
+        "chooses each later step's speed up to v_d) or vmax (up to v_max); docs/mpc.md",
     )  # fmt: skip
     plant: str = _option(
         "dynamic", section="plant", key="kind", kind="choice", choices=PLANTS, help="plant",

@@ -191,10 +191,10 @@ class ControllerContext(Protocol):
 class Resolver(ABC):
     """Redundancy resolution: v from J v = b, a secondary velocity v0 and bounds.
 
-    Two hooks, no-ops by default, let a resolver use more than one tick's task:
-    :meth:`bind` (once, by the controller) and :meth:`observe` (every tick, just
-    before :meth:`solve`; the controller skips the call for a resolver that does
-    not override it).
+    Three hooks, no-ops by default, let a resolver use more than one tick's task:
+    :meth:`bind` (once, by the controller), :meth:`task_speed` and :meth:`observe`
+    (every tick, before :meth:`solve`; the controller skips the call for a
+    resolver that does not override them).
     """
 
     #: Short name used in Runs and reports.
@@ -223,6 +223,16 @@ class Resolver(ABC):
             context: The controller (robot, path, speed law, secondary, T0, gains, limits).
         """
         return None
+
+    def task_speed(self, v_d: float) -> float:
+        """Return the speed [m/s] this tick's task uses, given the speed law's v_d (default: v_d).
+
+        For a resolver that plans the timing too (``mpc`` with ``mpc_speed``
+        other than ``law``): the speed its last plan chose for this tick. The
+        controller calls it only for a resolver that overrides it, before an open
+        path's end rule.
+        """
+        return v_d
 
     def observe(
         self, q: np.ndarray, s_d: float | None = None, sample: PathSample | None = None

@@ -56,7 +56,14 @@ from ..checks import check_choice, check_integer, check_number, reject
 from ..errors import ParameterError
 from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver, Status
 from .mpc_model import Prediction, predict
-from .mpc_options import DEFAULT_HORIZON, DEFAULT_PROXIMAL, DEFAULT_STEPS, MAX_STEPS
+from .mpc_options import (
+    DEFAULT_HORIZON,
+    DEFAULT_PROXIMAL,
+    DEFAULT_SPEED,
+    DEFAULT_STEPS,
+    MAX_STEPS,
+    SPEED_CHOICES,
+)
 from .mpc_qp import INFINITY, HorizonQP, TaskRows
 from .pseudoinverse import PseudoInverse
 
@@ -74,6 +81,7 @@ __all__ = [
     "MPC_SLACK_WEIGHT",
     "RecedingHorizon",
     "from_scenario",
+    "progress_terms",
     "step_lengths",
 ]
 
@@ -121,6 +129,12 @@ class RecedingHorizon(Resolver):
         settings: OSQP settings over :data:`~mmqp.resolve.mpc_qp.HORIZON_SETTINGS`.
         proximal_weight: μ ≥ 0, used when N > 1 (default
             :data:`~mmqp.resolve.mpc_options.DEFAULT_PROXIMAL`).
+        speed: ``law`` (the speed law's timing), ``slower`` (a progress speed ν_k
+            per later step in [0, the law's v_d]) or ``vmax`` (in [0, v_max]).
+        progress_price: What a metre of progress within the horizon saves later
+            [J/m], ≥ 0 (used unless ``speed`` is ``law``).
+        speed_loss: The power model's speed-quadratic loss c2 [W·s²/m²], > 0: the
+            scale that turns the price into the cost's units (module docstring).
     """
 
     name = "mpc"
@@ -135,6 +149,9 @@ class RecedingHorizon(Resolver):
         slack_weight: float = MPC_SLACK_WEIGHT,
         settings: dict[str, Any] | None = None,
         proximal_weight: float = DEFAULT_PROXIMAL,
+        speed: str = DEFAULT_SPEED,
+        progress_price: float = 0.0,
+        speed_loss: float = 1.0,
     ) -> None:
         if weights is not None:
             weights = np.array(weights, dtype=float)
@@ -149,11 +166,19 @@ class RecedingHorizon(Resolver):
         self.slack_weight = check_number("slack_weight", slack_weight, 0.0, low_open=True)
         self.settings = settings
         self.proximal_weight = check_number("proximal_weight", proximal_weight, 0.0)
+        self.speed = check_choice("mpc_speed", speed, SPEED_CHOICES)
+        self.progress_price = check_number("progress_price", progress_price, 0.0, unit="J/m")
+        self.speed_loss = check_number("speed_loss", speed_loss, 0.0, low_open=True, unit="W·s²/m²")
         self._pinv = PseudoInverse(weights=weights)
         self._context: ControllerContext | None = None
         self._qp: HorizonQP | None = None
         self._observed: tuple[np.ndarray, float, PathSample] | None = None
         self._plan: np.ndarray | None = None  # (N, n) the last plan's inputs
+        self._speeds: np.ndarray | None = None  # (N,) the last plan's progress speeds
+        self._v_now: float | None = None  # this tick's task speed (task_speed)
+        self._nu0 = 0.0  # the task speed the current plan started from [m/s]
+        self.last_speeds: np.ndarray | None = None  # (N,) ν̄_0 and the chosen ν_1 … ν_{N−1}
+        self.last_solution: np.ndarray | None = None  # the QP's z (mpc_qp's layout)
         self.last_prediction: Prediction | None = None
         self.last_plan: np.ndarray | None = None
 
@@ -172,9 +197,12 @@ class RecedingHorizon(Resolver):
                 f"the mpc weights have {w.size} entries; robot {robot.spec.name!r} needs n = "
                 f"{robot.n}"
             )
+        self._timed = self.speed != "law" and self.steps > 1
+        price = w[0] * self.progress_price / (2.0 * self.speed_loss) if self._timed else None
         self._qp = HorizonQP(
-            w, self.dts, 3 + robot.arm_dofs, self.slack_weight, self.settings, self.proximal_weight
-        )
+            w, self.dts, 3 + robot.arm_dofs, self.slack_weight, self.settings,
+            self.proximal_weight, price,
+        )  # fmt: skip
         starts = np.concatenate(([0.0], np.cumsum(self.dts)[:-1]))
         later = np.searchsorted(starts, starts + context.T0 + 1e-12, side="right") - 1
         self._shift = np.minimum(later, self.steps - 1)  # old step read at each new step
@@ -183,7 +211,21 @@ class RecedingHorizon(Resolver):
         self._vel = np.full(robot.n, INFINITY) if vel is None else np.asarray(vel, dtype=float)
         self._arm_range = (robot.arm_lower, robot.arm_upper)
         self._position = limits is not None and limits.position
-        self._plan = None
+        self._plan = self._speeds = None
+        self._v_max = float(context.speed_law.v_max)
+
+    def task_speed(self, v_d: float) -> float:
+        """This tick's task speed [m/s]: the last plan's ν_1 (``slower``: at most v_d).
+
+        The speed law's v_d itself with ``mpc_speed = "law"``, one step, or no plan
+        (the first tick, after a failure).
+        """
+        v = float(v_d)
+        if self._timed and self._speeds is not None:
+            planned = float(self._speeds[1])
+            v = min(v, planned) if self.speed == "slower" else min(planned, self._v_max)
+        self._v_now = v
+        return v
 
     def observe(
         self, q: np.ndarray, s_d: float | None = None, sample: PathSample | None = None
@@ -227,7 +269,11 @@ class RecedingHorizon(Resolver):
         n, N = J.shape[1], self.steps
         plan = z[: N * n].reshape(N, n)
         self._plan = plan
-        self.last_prediction, self.last_plan = pred, plan
+        if self._timed:
+            lay = self._qp.layout
+            self._speeds = np.concatenate(([self._nu0], z[lay.nu(1) : lay.nu(N - 1) + 1]))
+            self.last_speeds = self._speeds
+        self.last_prediction, self.last_plan, self.last_solution = pred, plan, z
         v = plan[0].copy()
         if bounds is None:
             active = np.zeros(n, dtype=bool)
@@ -244,6 +290,40 @@ class RecedingHorizon(Resolver):
         v = self._pinv.solve(J, b, v0, bounds).v
         return np.tile(v, (self.steps, 1))
 
+    def _timing(
+        self, ctx: ControllerContext, s_d: float, sample: PathSample
+    ) -> tuple[list[PathSample], np.ndarray, np.ndarray | None]:
+        """The samples at the nominal progress, the nominal speeds ν̄ (N,) and their caps.
+
+        ν̄_0 is this tick's task speed; ν̄_k (k ≥ 1) the speed law's v_d at the
+        step's progress, or (choosing the timing) the last plan's shifted and
+        clipped into [0, cap_k], cap_k the law's v_d (``slower``) or v_max
+        (``vmax``), both within an open path's end rule. The caps are None when
+        the timing is the law's.
+        """
+        path, law, T0, N = ctx.path, ctx.speed_law, ctx.T0, self.steps
+        law_now = self._speed(s_d, sample, path, law, T0)
+        nu = np.empty(N)
+        nu[0] = law_now if self._v_now is None else self._v_now
+        if not path.closed:
+            nu[0] = min(nu[0], max(path.length - s_d, 0.0) / T0)
+        self._nu0, self._v_now = float(nu[0]), None
+        caps = np.empty(N) if self._timed else None
+        previous = None if self._speeds is None else self._speeds[self._shift]
+        samples, progress = [sample], s_d
+        for k in range(1, N):
+            progress += self.dts[k - 1] * nu[k - 1]
+            sample = path.sample(progress)
+            samples.append(sample)
+            nu[k] = self._speed(progress, sample, path, law, T0)
+            if caps is not None:
+                cap = nu[k] if self.speed == "slower" else self._v_max
+                if not path.closed:
+                    cap = min(cap, max(path.length - progress, 0.0) / T0)
+                caps[k] = cap
+                nu[k] = cap if previous is None else min(max(previous[k], 0.0), cap)
+        return samples, nu, caps
+
     def _task(
         self,
         ctx: ControllerContext,
@@ -255,20 +335,23 @@ class RecedingHorizon(Resolver):
         sample: PathSample,
     ) -> TaskRows:
         """The task rows r_k, E_k, the secondary v0_k and the bounds of this tick's horizon."""
-        robot, path, law, T0 = ctx.robot, ctx.path, ctx.speed_law, ctx.T0
+        robot, T0 = ctx.robot, ctx.T0
         N, n, ns = self.steps, robot.n, 3 + robot.arm_dofs
         E, r, v0s = np.zeros((N, 3, ns)), np.empty((N, 3)), np.empty((N, n))
         r[0], v0s[0] = b, v0
-        progress = s_d
+        samples, nu, caps = self._timing(ctx, s_d, sample)
+        C = None if caps is None else np.zeros((N, 3, N - 1))
         for k in range(1, N):
-            progress += self.dts[k - 1] * self._speed(progress, sample, path, law, T0)
-            sample = path.sample(progress)
-            v_d = self._speed(progress, sample, path, law, T0)
+            sample = samples[k]
             err = sample.point - pred.h[k]
             dt = self.dts[k]  # eq. (19)'s decay (1 − W)^(dt/T0) over a step of dt, as a rate
             gain = (1.0 - (1.0 - ctx.gains / (1.0 + np.abs(err))) ** (dt / T0)) / dt
             E[k] = pred.D[k] + gain[:, None] * pred.H[k]
-            r[k] = v_d * sample.tangent + gain * err
+            r[k] = nu[k] * sample.tangent + gain * err
+            if C is not None:  # ν_k along t̂_k; earlier ν_j move p_k by dt_j t̂_k
+                C[k, :, k - 1] = sample.tangent
+                C[k, :, : k - 1] = (gain * sample.tangent)[:, None] * self.dts[1:k]
+                r[k] -= C[k] @ nu[1:]
             v0s[k] = ctx.secondary(robot, pred.configs[k], pred.J[k], sample)
         lower, upper = np.empty((N, n)), np.empty((N, n))
         lower[1:], upper[1:] = -self._vel, self._vel
@@ -282,7 +365,9 @@ class RecedingHorizon(Resolver):
             lo, hi = self._arm_range
             ds_lower[:, 3:] = np.minimum(lo - arm, 0.0)
             ds_upper[:, 3:] = np.maximum(hi - arm, 0.0)
-        return TaskRows(E, r, v0s, lower, upper, ds_lower, ds_upper)
+        if caps is None:
+            return TaskRows(E, r, v0s, lower, upper, ds_lower, ds_upper)
+        return TaskRows(E, r, v0s, lower, upper, ds_lower, ds_upper, C, np.zeros(N - 1), caps[1:])
 
     @staticmethod
     def _speed(s: float, sample: PathSample, path: Path, law: SpeedLaw, T0: float) -> float:
@@ -305,7 +390,7 @@ class RecedingHorizon(Resolver):
         """A failed solve: raise, or the saturated pseudo-inverse for this tick."""
         problem = qp.matrices()
         qp.reset()
-        self._plan = None
+        self._plan = self._speeds = None
         if self.fallback == "raise":
             raise NoSolutionFound(
                 f"the mpc horizon QP found no solution ({status}); the problem is attached "
@@ -328,19 +413,46 @@ class RecedingHorizon(Resolver):
         return Resolution(result.v, result.active, None, elapsed, Status.FALLBACK_PINV)
 
 
+def progress_terms(scenario: Scenario, robot: Robot) -> tuple[float, float]:
+    """The price of progress [J/m] and the speed-quadratic loss c2 [W·s²/m²] of a scenario.
+
+    From the power model the ``energy-online`` law would start from
+    (:func:`mmqp.speed_energy_prior.prior_model`: the offline identification when
+    cached, else the actuator-table estimate): a metre the horizon does not
+    cover is driven later at v_ref = v_max, costing its time-proportional draw
+    p0/v_ref and its quadratic loss c2·v_ref (the speed-linear loss c1 is paid
+    per metre whenever it is driven, so it does not price the timing).
+    """
+    from ..speed_energy_prior import prior_model
+
+    model = prior_model(scenario, robot).model
+    if not model.c2 > 0.0:
+        raise reject(
+            "power model c2", model.c2, "a speed-quadratic loss > 0 W·s²/m² (to price progress)"
+        )
+    v_ref = scenario.v_max
+    return model.p0 / v_ref + model.c2 * v_ref, model.c2
+
+
 def from_scenario(scenario: Scenario, robot: Robot) -> RecedingHorizon:
-    """The ``mpc`` resolver with the scenario's weighting, horizon, steps, μ and fallback.
+    """The ``mpc`` resolver with the scenario's weighting, horizon, steps, μ, timing and fallback.
 
     Raises:
         ParameterError: The horizon is shorter than mpc_steps·T0.
+        ConfigError: ``mpc_speed`` chooses the timing and the robot has no power
+            model (no actuator table, nothing identified).
     """
     from ..weights import scenario_weights
 
     step_lengths(scenario.mpc_horizon, scenario.mpc_steps, scenario.T0)
+    price, loss = (0.0, 1.0) if scenario.mpc_speed == "law" else progress_terms(scenario, robot)
     return RecedingHorizon(
         weights=scenario_weights(scenario, robot),
         horizon=scenario.mpc_horizon,
         steps=scenario.mpc_steps,
         fallback=scenario.fallback,
         proximal_weight=scenario.mpc_proximal,
+        speed=scenario.mpc_speed,
+        progress_price=price,
+        speed_loss=loss,
     )

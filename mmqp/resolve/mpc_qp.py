@@ -2,14 +2,19 @@
 
 Decision variable (N steps, n inputs, ns states, 3 task rows)::
 
-    z = [v_0 … v_{N−1} | δs_1 … δs_N | σ_1 … σ_{N−1}]
+    z = [v_0 … v_{N−1} | δs_1 … δs_N | σ_1 … σ_{N−1} | ν_1 … ν_{N−1}]
 
-    minimise   Σ_k ½ (dt_k/dt_0) [(v_k − v0_k)ᵀ W (v_k − v0_k) + μ (v_k − v̄_k)ᵀ W (v_k − v̄_k)
-                                  + ρ ‖σ_k‖²]
+    minimise   Σ_k (dt_k/dt_0) [½ (v_k − v0_k)ᵀ W (v_k − v0_k) + ½ μ (v_k − v̄_k)ᵀ W (v_k − v̄_k)
+                                + ½ ρ ‖σ_k‖² − π ν_k]
     subject to δs_{k+1} − A_k δs_k − B_k v_k = −B_k v̄_k        (k = 0 … N−1, δs_0 = 0)
                J_0 v_0 = b                                        (this tick's task, exact)
-               J̄_k v_k + E_k δs_k − σ_k = r_k                     (k = 1 … N−1)
-               lb_k ≤ v_k ≤ ub_k,   lδ_k ≤ δs_k ≤ uδ_k
+               J̄_k v_k + E_k δs_k − σ_k − Σ_j C_kj ν_j = r_k      (k = 1 … N−1)
+               lb_k ≤ v_k ≤ ub_k,   lδ_k ≤ δs_k ≤ uδ_k,   lν_k ≤ ν_k ≤ uν_k
+
+The progress speeds ν_k and their price π exist only when the resolver chooses
+the timing (``mpc_speed`` other than ``law``); C_kj is then non-zero for
+1 ≤ j ≤ k (the step's own tangent, and the earlier steps' progress moving the
+path point the error term aims at).
 
 (:mod:`mmqp.resolve.mpc` says what E_k, r_k, the nominal inputs v̄_k, the
 proximal weight μ and the bounds are). With N = 1 (μ is then 0) it is the QP of
@@ -66,6 +71,7 @@ class Layout(NamedTuple):
         ns: States per step.
         size: Length of z.
         rows: Number of constraint rows.
+        speeds: Whether z ends with the N − 1 progress speeds ν_k.
     """
 
     N: int
@@ -73,6 +79,7 @@ class Layout(NamedTuple):
     ns: int
     size: int
     rows: int
+    speeds: bool = False
 
     def v(self, k: int) -> slice:
         """Columns of v_k."""
@@ -87,6 +94,10 @@ class Layout(NamedTuple):
         """Columns of σ_k (k = 1 … N − 1)."""
         start = self.N * (self.n + self.ns) + (k - 1) * 3
         return slice(start, start + 3)
+
+    def nu(self, k: int) -> int:
+        """Column of ν_k (k = 1 … N − 1; only with ``speeds``)."""
+        return self.N * (self.n + self.ns) + 3 * (self.N - 1) + k - 1
 
     def dynamics(self, k: int) -> slice:
         """Rows of the step k → k + 1."""
@@ -104,10 +115,10 @@ class Layout(NamedTuple):
         return slice(start, start + self.size)
 
     @classmethod
-    def of(cls, N: int, n: int, ns: int) -> Layout:
-        """The layout of N steps of n inputs and ns states."""
-        size = N * (n + ns) + 3 * (N - 1)
-        return cls(N, n, ns, size, N * (ns + 3) + size)
+    def of(cls, N: int, n: int, ns: int, speeds: bool = False) -> Layout:
+        """The layout of N steps of n inputs and ns states (and N − 1 speeds)."""
+        size = N * (n + ns) + 3 * (N - 1) + (N - 1 if speeds else 0)
+        return cls(N, n, ns, size, N * (ns + 3) + size, speeds)
 
 
 class TaskRows(NamedTuple):
@@ -121,6 +132,10 @@ class TaskRows(NamedTuple):
         upper: (N, n) upper bounds on v_k.
         ds_lower: (N, ns) lower bounds on δs_{k+1}.
         ds_upper: (N, ns) upper bounds on δs_{k+1}.
+        progress: (N, 3, N − 1) C_kj, the task rows' coefficients on ν_j, or None
+            (the speed law's timing: no progress speeds).
+        nu_lower: (N − 1,) lower bounds on ν_1 … ν_{N−1} [m/s], or None.
+        nu_upper: (N − 1,) upper bounds on ν_1 … ν_{N−1} [m/s], or None.
     """
 
     E: np.ndarray
@@ -130,6 +145,9 @@ class TaskRows(NamedTuple):
     upper: np.ndarray
     ds_lower: np.ndarray
     ds_upper: np.ndarray
+    progress: np.ndarray | None = None
+    nu_lower: np.ndarray | None = None
+    nu_upper: np.ndarray | None = None
 
 
 def _pattern(lay: Layout) -> np.ndarray:
@@ -152,6 +170,8 @@ def _pattern(lay: Layout) -> np.ndarray:
         if k > 0:
             mask[lay.task(k), lay.ds(k)] = True
             mask[lay.task(k), lay.sigma(k)] = np.eye(3, dtype=bool)
+            if lay.speeds:
+                mask[lay.task(k), lay.nu(1) : lay.nu(k) + 1] = True
     mask[lay.box, :] = np.eye(lay.size, dtype=bool)
     return mask
 
@@ -166,6 +186,8 @@ class HorizonQP:
         slack_weight: ρ of the later steps' task slack.
         settings: OSQP settings, merged over :data:`HORIZON_SETTINGS`.
         proximal_weight: μ ≥ 0 of the pull towards the nominal inputs (N > 1 only).
+        speed_price: π, the price of progress [cost per m/s of a one-tick step], or
+            None for no progress speeds (the speed law's timing).
     """
 
     def __init__(
@@ -176,9 +198,10 @@ class HorizonQP:
         slack_weight: float,
         settings: Mapping[str, Any] | None = None,
         proximal_weight: float = 0.0,
+        speed_price: float | None = None,
     ) -> None:
         n, N = weights.size, dts.size
-        self.layout = lay = Layout.of(N, n, ns)
+        self.layout = lay = Layout.of(N, n, ns, speed_price is not None and N > 1)
         self.settings = {**HORIZON_SETTINGS, **(dict(settings) if settings else {})}
         pattern = scipy.sparse.csc_matrix(_pattern(lay).astype(float))
         self._rows = pattern.indices
@@ -202,6 +225,9 @@ class HorizonQP:
         nz = np.flatnonzero(diag)
         self._P = scipy.sparse.csc_matrix((diag[nz], (nz, nz)), shape=(lay.size, lay.size))
         self._q = np.zeros(lay.size)
+        if lay.speeds:
+            for k in range(1, N):
+                self._q[lay.nu(k)] = -scale[k] * float(speed_price)  # type: ignore[arg-type]
         self._l, self._u = np.empty(lay.rows), np.empty(lay.rows)
         self._solver: Any = None
         self.iterations = 0
@@ -221,6 +247,8 @@ class HorizonQP:
             M[trow, lay.v(k)] = J0 if k == 0 else pred.J[k]
             if k > 0:
                 M[trow, lay.ds(k)] = task.E[k]
+                if lay.speeds and task.progress is not None:
+                    M[trow, lay.nu(1) : lay.nu(k) + 1] = -task.progress[k, :, :k]
             lo[trow] = task.r[k]
             up[trow] = task.r[k]
             self._q[lay.v(k)] = -self._w[k] * task.v0[k] - self._w_prox[k] * pred.inputs[k]
@@ -232,6 +260,9 @@ class HorizonQP:
         up[box + N * n : box + N * (n + ns)] = task.ds_upper.ravel()
         lo[box + N * (n + ns) :] = -INFINITY
         up[box + N * (n + ns) :] = INFINITY
+        if lay.speeds and task.nu_lower is not None and task.nu_upper is not None:
+            lo[box + lay.nu(1) :] = task.nu_lower
+            up[box + lay.nu(1) :] = task.nu_upper
         np.clip(lo, -INFINITY, INFINITY, out=lo)
         np.clip(up, -INFINITY, INFINITY, out=up)
 
