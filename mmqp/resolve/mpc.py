@@ -20,6 +20,15 @@ with the end-effector task as a constraint at every step:
   the planned progress σ_k (σ_0 = s_d, σ_{k+1} = σ_k + dt_k v_d,k): the timing
   is the speed law's, the plan chooses how the platform and the arm share it
   (the platform's line through curves within the arm's reach);
+* with ``mpc_speed`` other than ``law`` (docs/mpc.md) the later steps' speeds
+  are decision variables ν_k instead of v_d,k: the reference ν_k t̂_k + g_k (p_k
+  − h(s_k)) with p_k moved by the earlier steps' progress, p_k ≈ p̄_k + t̂_k
+  Σ_{1≤j<k} dt_j (ν_j − ν̄_j), linear in ν around the nominal progress
+  (the last plan's speeds shifted); 0 ≤ ν_k ≤ the law's v_d,k (``slower``) or
+  v_max (``vmax``); a cost −π (dt_k/T0) ν_k with π = w_u λ / (2 c2), λ [J/m]
+  what a metre left for later costs and c2 the power model's speed-quadratic
+  loss (:func:`progress_terms`). The next tick's task speed is the plan's ν_1
+  (:meth:`RecedingHorizon.task_speed`);
 * v0_k is the secondary objective at the nominal state s̄_k;
 * with N > 1 each step is also pulled towards its nominal input,
   ½ μ (v_k − v̄_k)ᵀ W (v_k − v̄_k) (μ: the scenario's ``mpc_proximal``, default 10): the trust
