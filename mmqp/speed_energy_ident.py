@@ -71,6 +71,7 @@ __all__ = [
     "cache_folder",
     "cache_key",
     "cached_fit",
+    "identification_scenario",
     "identify",
     "identify_all",
     "measure_sample",
@@ -116,7 +117,7 @@ HEIGHT = 0.6
 #: (the path, the speed law and the online law's own options).
 _PATH_FIELDS = frozenset(
     {"path", "path_noise", "path_closed", "speed_law", "v_max", "k", "distance", "duration"}
-    | {"forgetting", "online_prior", "prior_params", "error_budget"}
+    | {"forgetting", "online_prior", "prior_params", "error_budget", "mpc_speed"}
 )
 
 
@@ -137,8 +138,20 @@ def cache_folder() -> FilePath | None:
     return shared_cache_folder(_ENERGY_LAW)
 
 
+def identification_scenario(scenario: Scenario) -> Scenario:
+    """Return the settings the identification runs use: ``scenario`` on the metered plant.
+
+    The power model needs the meter, so a scenario on the kinematic plant is
+    identified on the dynamic one; the runs hold one set speed, so the mpc's own
+    timing choice is off (it would also price progress from the very model being
+    identified, a loop).
+    """
+    return scenario.replace(plant="dynamic", mpc_speed="law")
+
+
 def cache_key(scenario: Scenario, robot: Robot) -> str:
     """Return the hex key of a robot and parameter set (see module docstring)."""
+    scenario = identification_scenario(scenario)
     settings = {k: v for k, v in scenario.to_dict().items() if k not in _PATH_FIELDS}
     blob = json.dumps(
         {"v": PROCEDURE_VERSION, "robot": robot_meta(robot), "settings": settings},
@@ -191,7 +204,7 @@ def measure_sample(
     from .build import build
     from .sim import simulate
 
-    trial = scenario.replace(
+    trial = identification_scenario(scenario).replace(
         speed_law="constant", v_max=speed, distance=IDENT_DISTANCE, duration=None
     )
     run = simulate(build(trial, robot=robot, path=path))

@@ -127,9 +127,29 @@ def test_planned_progress_grows_with_its_price(prices):
 
 
 def test_the_price_comes_from_the_power_model():
+    from mmqp.speed_energy_prior import prior_model
+
+    robot = load_robot("paper")
     scenario = Scenario(resolver="mpc", mpc_speed="slower", online_prior="table")
-    price, c2 = progress_terms(scenario, load_robot("paper"))
-    assert c2 > 0 and price > c2 * scenario.v_max  # p0/v_ref + c2·v_ref with p0 > 0
+    price, c2 = progress_terms(scenario, robot)
+    model = prior_model(scenario, robot).model
+    assert c2 == model.c2 > 0
+    assert price == pytest.approx(model.p0 / scenario.v_max + model.c2 * scenario.v_max, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_an_identified_price_runs_the_identification_once_without_recursion(tmp_path, monkeypatch):
+    """The identification's runs build the mpc resolver too: with its timing off, no loop."""
+    from mmqp.speed_energy_ident import cached_fit
+
+    monkeypatch.setenv("MMQP_CACHE_DIR", str(tmp_path))
+    robot = load_robot("paper")
+    scenario = Scenario(resolver="mpc", mpc_speed="vmax", online_prior="auto")
+    price, c2 = progress_terms(scenario, robot)  # empty cache: identifies, then prices
+    fit = cached_fit(scenario, robot)
+    assert fit is not None and c2 == fit.model.c2
+    assert price == pytest.approx(fit.model.p0 / scenario.v_max + c2 * scenario.v_max)
+    assert progress_terms(scenario, robot) == (price, c2)  # the same from the cache
 
 
 def test_bad_values():

@@ -201,3 +201,17 @@ def test_dynamic_run_with_a_cached_model_completes(tmp_path, monkeypatch, paper)
 
 def test_identification_failure_is_an_mmqp_error():
     assert issubclass(IdentificationError, MmqpError)
+
+
+def test_a_kinematic_scenario_is_identified_on_the_metered_plant():
+    """The power model needs the meter: `--plant kinematic --speed-law energy` used to fail."""
+    from mmqp.robot import load_robot
+    from mmqp.scenario import Scenario
+    from mmqp.speed_energy_ident import cache_key, identification_scenario
+
+    robot = load_robot("paper")
+    kinematic = Scenario(plant="kinematic", resolver="mpc", mpc_speed="vmax")
+    trial = identification_scenario(kinematic)
+    assert (trial.plant, trial.mpc_speed) == ("dynamic", "law")
+    assert cache_key(kinematic, robot) == cache_key(Scenario(resolver="mpc"), robot)
+    assert cache_key(kinematic, robot) != cache_key(Scenario(resolver="qp"), robot)

@@ -425,16 +425,22 @@ class RecedingHorizon(Resolver):
 def progress_terms(scenario: Scenario, robot: Robot) -> tuple[float, float]:
     """The price of progress [J/m] and the speed-quadratic loss c2 [W·s²/m²] of a scenario.
 
-    From the power model the ``energy-online`` law would start from
-    (:func:`mmqp.speed_energy_prior.prior_model`: the offline identification when
-    cached, else the actuator-table estimate): a metre the horizon does not
+    From the offline identification of the scenario's robot and parameter set
+    (run once, then cached), or the actuator-table estimate when ``online_prior``
+    is ``table`` (:func:`mmqp.speed_energy_prior.prior_model`), so that the price
+    does not depend on what the cache already holds: a metre the horizon does not
     cover is driven later at v_ref = v_max, costing its time-proportional draw
     p0/v_ref and its quadratic loss c2·v_ref (the speed-linear loss c1 is paid
     per metre whenever it is driven, so it does not price the timing).
     """
     from ..speed_energy_prior import prior_model
 
-    model = prior_model(scenario, robot).model
+    source = (
+        scenario if scenario.online_prior == "table" else scenario.replace(online_prior="ident")
+    )
+    prior = prior_model(source, robot)
+    model = prior.model
+    logger.info("mpc: progress priced from the %s power model: %s", prior.source, model.to_dict())
     if not model.c2 > 0.0:
         raise reject(
             "power model c2", model.c2, "a speed-quadratic loss > 0 W·s²/m² (to price progress)"
@@ -454,7 +460,8 @@ def from_scenario(scenario: Scenario, robot: Robot) -> RecedingHorizon:
     from ..weights import scenario_weights
 
     step_lengths(scenario.mpc_horizon, scenario.mpc_steps, scenario.T0)
-    price, loss = (0.0, 1.0) if scenario.mpc_speed == "law" else progress_terms(scenario, robot)
+    fixed = scenario.mpc_speed == "law" or scenario.mpc_steps == 1  # no later step to time
+    price, loss = (0.0, 1.0) if fixed else progress_terms(scenario, robot)
     return RecedingHorizon(
         weights=scenario_weights(scenario, robot),
         horizon=scenario.mpc_horizon,
