@@ -7,22 +7,21 @@ by T0 and the acceleration steps a_max·T0 are kept in an (n, 4) table, and
 loop over the n components, writing lower and upper straight into the caller's
 (n,) arrays (e.g. the box of a QP workspace: no intermediate arrays). The rules
 (position widened to contain 0, acceleration yielding to the other two) are the
-module docstring of :mod:`mmqp.limits`; :func:`intersect` is their
-implementation for :meth:`~mmqp.limits.Limits.bounds`, and
-:func:`mmqp.tick_bounds_kernel.fill_bounds` its compiled twin for
-:meth:`TickBounds.fill` (the same operations, so the same floats; tested).
+module docstring of :mod:`mmqp.limits`; :func:`mmqp.tick_bounds_kernel.fill_bounds`
+implements them, for :meth:`TickBounds.fill` and so for
+:meth:`~mmqp.limits.Limits.bounds` too (tests check its floats against the
+rules written out in NumPy).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["PLATFORM", "TickBounds", "intersect"]
+__all__ = ["PLATFORM", "TickBounds"]
 
 #: Components of v before the arm joints: the platform's u and ω (no position range).
 PLATFORM = 2
@@ -31,55 +30,6 @@ PLATFORM = 2
 def _finite(values: list[float]) -> bool:
     """Whether every entry is finite (one sum; a scan only if the sum is not)."""
     return math.isfinite(sum(values)) or all(map(math.isfinite, values))
-
-
-def intersect(
-    limits: Sequence[tuple[float, float, float, float]],
-    x: Sequence[float],
-    v_prev: Sequence[float],
-    T0: float,
-) -> tuple[list[float], list[float]]:
-    """Intersect the three families of one tick, component by component, in one pass.
-
-    A family that is off enters as its neutral element (an infinite speed limit,
-    an infinite joint range, an infinite acceleration step), which leaves the
-    others' floats unchanged; the rules are the module docstring of
-    :mod:`mmqp.limits`.
-
-    Args:
-        limits: Per component (n,): (speed limit [m/s or rad/s], q_min, q_max
-            [rad or m], a_max·T0 [m/s or rad/s]).
-        x: (n,) the position each component's range applies to (0 where none).
-        v_prev: (n,) previous command [m/s or rad/s], finite.
-        T0: Control period [s] (> 0).
-
-    Returns:
-        ``(lower, upper)`` as two lists of n floats, lower ≤ upper.
-    """
-    lower: list[float] = []
-    upper: list[float] = []
-    for (vmax, q_min, q_max, step), xi, p in zip(limits, x, v_prev, strict=True):
-        lo = (q_min - xi) / T0
-        hi = (q_max - xi) / T0
-        if lo > 0.0:  # beyond a limit: stop or move back, not further out
-            lo = 0.0
-        if hi < 0.0:
-            hi = 0.0
-        if lo < -vmax:
-            lo = -vmax
-        if hi > vmax:
-            hi = vmax
-        acc_lo = p - step
-        acc_hi = p + step
-        if acc_lo < lo:
-            acc_lo = lo
-        if acc_hi > hi:
-            acc_hi = hi
-        if acc_lo > acc_hi:  # cannot meet it: hold at the point nearest v_prev
-            acc_lo = acc_hi = min(max(p, lo), hi)
-        lower.append(acc_lo)
-        upper.append(acc_hi)
-    return lower, upper
 
 
 class TickBounds:

@@ -1,7 +1,7 @@
 """The compiled loop of :meth:`mmqp.tick_bounds.TickBounds.fill`.
 
-:func:`fill_bounds` is :func:`mmqp.tick_bounds.intersect` for one tick, the same
-operations in the same order (so the same floats), written straight into the
+:func:`fill_bounds` intersects the three families of one tick (the rules of
+:mod:`mmqp.limits`) component by component, written straight into the
 caller's lower and upper arrays. The scalar Python loop it replaces cost about
 4 µs a tick on 8–10 components, as much as the daqp solve; one compiled call
 with its arrays costs about a quarter of that. Compiled on first use and cached
