@@ -68,7 +68,7 @@ from ..kinematic import DEFAULT_T0
 from .base import DEFAULT_BACKEND, Bounds, Resolution, Status
 from .power_defaults import AUX_REGULARISATION, DEFAULT_V0_WEIGHT
 from .power_model import PowerModel, build_power_model
-from .qp import DEFAULT_SLACK_WEIGHT, SLACK_TOLERANCE, WeightedQP
+from .qp import DEFAULT_SLACK_WEIGHT, SLACK_TOLERANCE, WeightedQP, tick_arrays
 from .workspace import Workspace
 
 if TYPE_CHECKING:
@@ -301,19 +301,8 @@ class PowerQP(WeightedQP):
         bounds: Bounds | None,
         slack: bool,
     ) -> Workspace:
-        J = np.asarray(J, dtype=float)
-        b = np.asarray(b, dtype=float)
-        v0 = np.asarray(v0, dtype=float)
-        if J.ndim != 2 or b.shape != (J.shape[0],) or v0.shape != (J.shape[1],):
-            raise ParameterError(
-                f"J {J.shape}, b {b.shape}, v0 {v0.shape} are not accepted; accepted: "
-                "J (m, n), b (m,), v0 (n,)"
-            )
+        J, b, v0 = tick_arrays(J, b, v0, bounds)
         m, n = J.shape
-        if bounds is not None and bounds.lower.shape != (n,):
-            raise ParameterError(
-                f"bounds have shape {bounds.lower.shape}; accepted: ({n},) for J of shape {J.shape}"
-            )
         ws = cast(PowerWorkspace, self._spaces.get((n, m, slack)) or self._space(n, m, slack))
         np.multiply(-self.v0_weight, v0, out=ws.q_v)
         ws.q_v += self._linear

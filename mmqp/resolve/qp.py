@@ -103,6 +103,7 @@ __all__ = [
     "WeightedQP",
     "available_backends",
     "from_scenario",
+    "tick_arrays",
 ]
 
 logger = logging.getLogger(__name__)
@@ -118,6 +119,35 @@ SLACK_TOLERANCE = 1e-4
 
 #: Largest accepted residual of J v (+ σ) = b and of the bounds, relative to 1 + data size.
 FEASIBILITY_TOLERANCE = 1e-6
+
+
+def tick_arrays(
+    J: np.ndarray, b: np.ndarray, v0: np.ndarray, bounds: Bounds | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return J (m, n), b (m,), v0 (n,) as float arrays, checked against each other and the bounds.
+
+    Raises:
+        ParameterError: A shape disagrees (one line naming the shapes).
+    """
+    if not (isinstance(J, np.ndarray) and J.ndim == 2):
+        J = np.asarray(J, dtype=float)
+        if J.ndim != 2:
+            raise ParameterError(f"J has shape {J.shape}; accepted: a (m, n) task Jacobian")
+    m, n = J.shape
+    if type(b) is not np.ndarray:
+        b = np.asarray(b, dtype=float)
+    if type(v0) is not np.ndarray:
+        v0 = np.asarray(v0, dtype=float)
+    if b.shape != (m,) or v0.shape != (n,):
+        raise ParameterError(
+            f"b has shape {b.shape} and v0 {v0.shape}; for J of shape {J.shape} accepted: "
+            f"b ({m},) and v0 ({n},)"
+        )
+    if bounds is not None and bounds.lower.shape != (n,):
+        raise ParameterError(
+            f"bounds have shape {bounds.lower.shape}; accepted: ({n},) for J of shape {J.shape}"
+        )
+    return J, b, v0
 
 
 class WeightedQP(Resolver):
@@ -224,24 +254,8 @@ class WeightedQP(Resolver):
         slack: bool,
     ) -> Workspace:
         """Validate the tick's data and write it into the workspace of its shape."""
-        if not (isinstance(J, np.ndarray) and J.ndim == 2):
-            J = np.asarray(J, dtype=float)
-            if J.ndim != 2:
-                raise ParameterError(f"J has shape {J.shape}; accepted: a (m, n) task Jacobian")
+        J, b, v0 = tick_arrays(J, b, v0, bounds)
         m, n = J.shape
-        if type(b) is not np.ndarray:
-            b = np.asarray(b, dtype=float)
-        if type(v0) is not np.ndarray:
-            v0 = np.asarray(v0, dtype=float)
-        if b.shape != (m,) or v0.shape != (n,):
-            raise ParameterError(
-                f"b has shape {b.shape} and v0 {v0.shape}; for J of shape {J.shape} accepted: "
-                f"b ({m},) and v0 ({n},)"
-            )
-        if bounds is not None and bounds.lower.shape != (n,):
-            raise ParameterError(
-                f"bounds have shape {bounds.lower.shape}; accepted: ({n},) for J of shape {J.shape}"
-            )
         ws = self._spaces.get((n, m, slack)) or self._space(n, m, slack)
         np.multiply(ws.neg_w, v0, out=ws.q_v)
         ws.A_v[...] = J  # slice assignment: cheaper than np.copyto at this size
