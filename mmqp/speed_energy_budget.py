@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ParameterError
-from .speed_energy_error import ErrorFit, ErrorModel, error_features
+from .speed_energy_error import FEATURE_STEP, ErrorFit, ErrorModel, error_features
 from .speed_energy_profile import MIN_SPEED
 
 if TYPE_CHECKING:
@@ -97,9 +97,9 @@ def predicted_rms(
 
 def paper_error(model: ErrorModel, path: Path, v_max: float, k: float) -> float:
     """Return the model's RMS error [m] of the ROC law v_max/(1 + k·tanh Γ) on the path."""
-    s = np.linspace(0.0, float(path.length), max(int(np.ceil(path.length / 0.025)), 2) + 1)
+    s = np.linspace(0.0, float(path.length), max(int(np.ceil(path.length / FEATURE_STEP)), 2) + 1)
     raw, g, dg = _features(path, s)
-    v = v_max / (1.0 + k * np.tanh(raw))
+    v = v_max / (1.0 + k * np.tanh(raw))  # mmqp.speed.CurvatureSpeed, vectorised
     return predicted_rms(model, s, v, g, dg)
 
 
