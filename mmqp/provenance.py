@@ -1,9 +1,12 @@
 """Where and with what a result was produced: package versions and the machine.
 
 Every machine record the package writes beside a result comes from here: the
-versions of the packages it depends on (:func:`versions`, :func:`package_versions`)
-and the machine it ran on (:func:`machine`: CPU count, processor, CPU model,
-platform).
+versions of the packages it depends on (:func:`versions`, :func:`package_versions`),
+the machine it ran on (:func:`machine`: CPU count, processor, CPU model,
+platform) and what ran its numerics (:func:`numerics`: the BLAS libraries
+loaded, their kernel and threads, the environment variables that choose them,
+and the CPU numba compiles for). Two machines whose figures differ can be told
+apart by these records; ``mmqp --version --verbose`` prints them.
 """
 
 from __future__ import annotations
@@ -18,11 +21,13 @@ from typing import Any, NamedTuple
 __all__ = [
     "CPUINFO",
     "NOT_INSTALLED",
+    "NUMERIC_ENVIRONMENT",
     "RESULT_PACKAGES",
     "UNKNOWN_CPU",
     "Machine",
     "cpu_model",
     "machine",
+    "numerics",
     "package_versions",
     "versions",
 ]
@@ -35,6 +40,16 @@ RESULT_PACKAGES = ("mmqp", "pin", "numpy", "scipy", "qpsolvers", "daqp", "dask",
 
 #: Where Linux describes the CPU.
 CPUINFO = Path("/proc/cpuinfo")
+
+#: Environment variables that choose a BLAS kernel, thread counts or numba's target CPU.
+NUMERIC_ENVIRONMENT = (
+    "OPENBLAS_CORETYPE",
+    "OPENBLAS_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "NUMBA_CPU_NAME",
+    "NUMBA_CPU_FEATURES",
+)
 
 #: The CPU model recorded when neither /proc/cpuinfo nor the platform names one.
 UNKNOWN_CPU = "unknown"
@@ -95,3 +110,41 @@ def machine() -> Machine:
         cpu_model=cpu_model(),
         platform=platform.platform(),
     )
+
+
+def _blas_libraries() -> list[dict[str, Any]]:
+    """The BLAS and OpenMP libraries loaded in this process (threadpoolctl), kernel and threads."""
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:  # pragma: no cover - a dependency; kept optional for records
+        return []
+    keys = ("internal_api", "version", "architecture", "num_threads", "filepath")
+    return [{k: lib.get(k) for k in keys} for lib in threadpool_info()]
+
+
+def _numba_cpu() -> str | None:
+    """The CPU numba compiles for: its ``NUMBA_CPU_NAME``, else the host's (llvmlite's name)."""
+    named = os.environ.get("NUMBA_CPU_NAME")
+    if named:
+        return named
+    try:
+        import llvmlite.binding as llvm
+    except ImportError:  # pragma: no cover - installed with numba
+        return None
+    return str(llvm.get_host_cpu_name())
+
+
+def numerics() -> dict[str, Any]:
+    """Return what runs this process's numerics: BLAS kernels, threads, numba's CPU, environment.
+
+    Keys: ``cpu_model``, ``blas`` (one entry per loaded BLAS or OpenMP library:
+    ``internal_api``, ``version``, ``architecture`` (the kernel), ``num_threads``,
+    ``filepath``), ``numba_cpu`` and ``environment`` (the set ones of
+    :data:`NUMERIC_ENVIRONMENT`).
+    """
+    return {
+        "cpu_model": cpu_model(),
+        "blas": _blas_libraries(),
+        "numba_cpu": _numba_cpu(),
+        "environment": {k: os.environ[k] for k in NUMERIC_ENVIRONMENT if k in os.environ},
+    }

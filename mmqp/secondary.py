@@ -46,6 +46,7 @@ import numpy as np
 from .checks import check_number, reject
 from .errors import UnreachablePathError
 from .posture_cache import cached_posture
+from .posture_polish import POLISH_STEP, POLISH_TOLERANCE, difference_gradient, polish
 from .registry import Registry
 
 if TYPE_CHECKING:
@@ -82,7 +83,7 @@ GRADIENT_STEP = 1e-6
 LIMIT_MARGIN = 0.05
 
 #: Number of seeded starting points of the q_dm search.
-POSTURE_STARTS = 12
+POSTURE_STARTS = 32
 
 #: Weight of the pull toward the middle of the joint ranges (makes q_dm unique
 #: where w_arm is flat, e.g. along the arm's yaw).
@@ -99,6 +100,17 @@ HEIGHT_WEIGHT = 1e3
 #: Largest height error [m] accepted for q_dm.
 HEIGHT_TOLERANCE = 1e-3
 
+#: Central-difference step of the q_dm search's quasi-Newton gradient [rad] (each
+#: result is then polished to full precision: :mod:`mmqp.posture_polish`).
+SEARCH_STEP = 1e-6
+
+#: Quasi-Newton results whose cost is above the best by more than this fraction of
+#: it are not polished (a polish lowers a cost by far less: 2e-4 of it on the paper robot).
+POLISH_MARGIN = 0.1
+
+#: Costs of polished q_dm candidates this close count as a tie (broken by mid-range).
+TIE_COST = 1e-10
+
 #: The q_dm search's constants: part of the posture cache's key.
 _SEARCH_SETTINGS = MappingProxyType(
     {
@@ -108,6 +120,11 @@ _SEARCH_SETTINGS = MappingProxyType(
         "forward_weight": FORWARD_WEIGHT,
         "height_weight": HEIGHT_WEIGHT,
         "height_tolerance": HEIGHT_TOLERANCE,
+        "search_step": SEARCH_STEP,
+        "polish_step": POLISH_STEP,
+        "polish_tolerance": POLISH_TOLERANCE,
+        "polish_margin": POLISH_MARGIN,
+        "tie_cost": TIE_COST,
     }
 )
 
@@ -311,8 +328,11 @@ def search_posture(robot: Robot, height: float, seed: int = 0) -> np.ndarray:
     The search maximises w_arm − MID_RANGE_WEIGHT·|q − q_mid|² −
     HEIGHT_WEIGHT·(h_z − height)² + FORWARD_WEIGHT·h_x over the joint ranges
     shrunk by LIMIT_MARGIN at both ends (L-BFGS-B from POSTURE_STARTS seeded
-    starts), with the base at the origin heading along +x: the end effector
-    reaches ahead of the platform, which then follows the path behind it.
+    starts, each result polished by Newton's method to full precision so that
+    neither the result nor the choice between minima depends on the machine's
+    round-off: :mod:`mmqp.posture_polish`), with the base at the origin heading
+    along +x: the end effector reaches ahead of the platform, which then
+    follows the path behind it.
 
     Args:
         robot: The robot.
@@ -344,15 +364,21 @@ def search_posture(robot: Robot, height: float, seed: int = 0) -> np.ndarray:
     ]
     from scipy.optimize import minimize
 
-    best, best_cost = None, math.inf
-    for start in starts:
-        result = minimize(
-            cost, start, method="L-BFGS-B", bounds=list(zip(lower, upper, strict=True))
-        )
-        qa = result.x
+    def gradient(qa: np.ndarray) -> np.ndarray:
+        return difference_gradient(cost, qa, SEARCH_STEP)
+
+    box = list(zip(lower, upper, strict=True))
+    local = [minimize(cost, start, jac=gradient, method="L-BFGS-B", bounds=box) for start in starts]
+    least = min(float(result.fun) for result in local)
+    found: list[tuple[float, np.ndarray]] = []
+    for result in local:  # a minimum this much worse cannot win once polished
+        if float(result.fun) > least + POLISH_MARGIN * abs(least):
+            continue
+        qa = polish(cost, result.x, lower, upper)
         z = robot.fk(robot.configuration(0.0, 0.0, 0.0, qa))[2]
-        if abs(z - height) <= HEIGHT_TOLERANCE and result.fun < best_cost:
-            best, best_cost = qa, float(result.fun)
+        if abs(z - height) <= HEIGHT_TOLERANCE:
+            found.append((cost(qa), qa))
+    best = _best_posture(found, mid)
     if best is None:
         low, high = robot.height_range()
         raise UnreachablePathError(
@@ -360,8 +386,21 @@ def search_posture(robot: Robot, height: float, seed: int = 0) -> np.ndarray:
             f"height {height:.3f} m within its joint ranges; reachable heights are about "
             f"[{low:.3f}, {high:.3f}] m"
         )
-    logger.debug("q_dm at height %.3f m: %s (cost %.4g)", height, best, best_cost)
+    logger.debug("q_dm at height %.3f m: %s (cost %.6g)", height, best, cost(best))
     return best
+
+
+def _best_posture(found: list[tuple[float, np.ndarray]], mid: np.ndarray) -> np.ndarray | None:
+    """The lowest-cost polished posture; of postures within TIE_COST of it, the nearest to mid.
+
+    Distinct minima whose costs differ by round-off only (a mirror posture) would
+    otherwise be chosen by the round-off of the machine that ran the search.
+    """
+    if not found:
+        return None
+    least = min(c for c, _ in found)
+    near = [qa for c, qa in found if c <= least + TIE_COST]
+    return min(near, key=lambda qa: float(np.sum((qa - mid) ** 2)))
 
 
 @SECONDARIES.register("paper")

@@ -33,7 +33,7 @@ import numpy as np
 from .build import Simulation, build
 from .columns import log_shapes
 from .errors import SimulationError
-from .provenance import package_versions
+from .provenance import numerics, package_versions
 from .resolve.base import NoSolutionFound, Status
 from .robot_file import robot_meta
 from .robot_model import ESTIMATED
@@ -280,6 +280,7 @@ def _make_run(
         "kind": sim.tracking.kind,
         "actuators": list(getattr(sim.tracking, "actuator_names", ())),
         "versions": package_versions(VERSIONED_PACKAGES),
+        "numerics": numerics(),
         **robot_meta(robot),
     }
     return Run(sim.scenario.to_dict(), arrays, summary, meta)

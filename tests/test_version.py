@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import os
 import re
+import subprocess
 import sys
 from importlib.metadata import version
 from pathlib import Path
@@ -63,10 +66,36 @@ def test_the_package_attribute_is_the_single_source():
 
 
 def test_mmqp_version_shows_it(capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["--version"])
-    assert exit_info.value.code == 0
+    assert main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"mmqp {__version__}"
+
+
+def test_verbose_version_names_what_ran_the_numerics(capsys):
+    assert main(["--version", "--verbose"]) == 0
+    out = capsys.readouterr().out
+    first, record = out.split("\n", 1)
+    assert first == f"mmqp {__version__}"
+    record = json.loads(record)
+    assert record["versions"]["mmqp"] == __version__
+    assert record["machine"]["cpu_model"]
+    blas = [lib for lib in record["numerics"]["blas"] if lib["internal_api"] == "openblas"]
+    assert blas and all(lib["architecture"] and lib["num_threads"] >= 1 for lib in blas)
+
+
+def test_a_run_under_another_kernel_records_it(tmp_path):
+    """What a user comparing two machines needs: the kernel, in the Run's header."""
+    code = (
+        "import json, mmqp; run = mmqp.simulate(mmqp.Scenario(distance=0.1, plant='kinematic'));"
+        " print(json.dumps(run.meta['numerics']))"
+    )
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Prescott", "OPENBLAS_NUM_THREADS": "1",
+           "MMQP_CACHE_DIR": str(tmp_path)}  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout  # fmt: skip
+    numerics = json.loads(out.strip().splitlines()[-1])
+    assert numerics["environment"]["OPENBLAS_CORETYPE"] == "Prescott"
+    kernels = {lib["architecture"] for lib in numerics["blas"] if lib["internal_api"] == "openblas"}
+    assert kernels and kernels <= {"Prescott", "Katmai"}  # OpenBLAS names its SSE3 kernel Katmai
 
 
 @pytest.mark.slow

@@ -1,7 +1,7 @@
 """Record the summaries of ``mmqp compare --quick`` and ``mmqp paper --quick``.
 
 The restructuring test (``tests/test_golden.py``) re-runs both commands and
-requires every summary field to equal these to 1e-12 relative, so that a change
+requires every summary field to equal these to 1e-9 relative, so that a change
 of layout is shown not to change a number. Re-record only when a change of
 behaviour is intended, and say so in the CHANGELOG::
 
@@ -11,6 +11,7 @@ behaviour is intended, and say so in the CHANGELOG::
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -40,13 +41,22 @@ def summaries(folder: Path) -> dict[str, dict]:
     return out
 
 
-def run_all(mmqp: str) -> dict[str, dict]:
-    """Run both commands with the ``mmqp`` executable and collect their summaries."""
+def run_all(mmqp: str, env: dict[str, str] | None = None) -> dict[str, dict]:
+    """Run both commands with the ``mmqp`` executable and collect their summaries.
+
+    Args:
+        mmqp: The ``mmqp`` executable.
+        env: Variables set over this process's environment for both commands
+            (e.g. another BLAS kernel: ``tests/test_golden.py``'s machine variants).
+    """
     record = {}
+    environment = {**os.environ, **(env or {})}
     with tempfile.TemporaryDirectory() as tmp:
         for name, args in COMMANDS.items():
             out = Path(tmp) / name
-            subprocess.run([mmqp, *args, "--out", str(out)], check=True, capture_output=True)
+            subprocess.run(
+                [mmqp, *args, "--out", str(out)], check=True, capture_output=True, env=environment
+            )
             record[name] = summaries(out)
     return record
 

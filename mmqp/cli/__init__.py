@@ -70,7 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"mmqp {__version__}")
+    parser.add_argument(
+        "--version",
+        action="store_true",
+        help="print the version and exit (with --verbose: also the packages, CPU, BLAS "
+        "kernel and threads that figures depend on)",
+    )
     parser.add_argument(
         "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)"
     )
@@ -100,6 +105,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
         command = f"mmqp {args.command}" if args.command else command
+        if args.version:
+            print(version_text(verbose=args.verbose > 0))
+            return 0
         level = (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
         logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
         if not getattr(args, "func", None):
@@ -115,7 +123,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
-__all__ = ["build_parser", "format_summary", "main"]
+def version_text(verbose: bool = False) -> str:
+    """The text of ``mmqp --version``; with ``verbose``, what produced this machine's figures."""
+    lines = [f"mmqp {__version__}"]
+    if verbose:
+        import json
+
+        import numpy  # noqa: F401 - loads the BLAS library the record reports
+        import scipy.linalg  # noqa: F401
+
+        from ..provenance import machine, numerics, versions
+
+        record = {"versions": versions(), "machine": machine()._asdict(), "numerics": numerics()}
+        lines.append(json.dumps(record, indent=1))
+    return "\n".join(lines)
+
+
+__all__ = ["build_parser", "format_summary", "main", "version_text"]
 
 logger = logging.getLogger("mmqp.cli")
 

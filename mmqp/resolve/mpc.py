@@ -42,8 +42,9 @@ with the end-effector task as a constraint at every step:
 The nominal inputs are the previous plan shifted by one tick (read at the new
 steps' start times), rolled out from the measured q; on the first tick, and
 after a failure, they are this tick's eq. (11) solution held. One
-linearisation and one OSQP solve per tick (a real-time iteration), warm-started
-from the previous solution. With N = 1 the plan is this tick alone and the
+linearisation and one exact QP solve per tick (a real-time iteration): the
+horizon QP condensed onto the inputs and solved by daqp from an empty working
+set (:mod:`mmqp.resolve.mpc_condensed`). With N = 1 the plan is this tick alone and the
 first move is the weighted QP of eq. (11)'s mirror (with W = I, eq. (11)).
 
 The resolver reads the path, speed law, secondary, gains and T0 from the
@@ -135,7 +136,7 @@ class RecedingHorizon(Resolver):
             :class:`NoSolutionFound` on a failed solve, the others use the
             saturated pseudo-inverse for that tick.
         slack_weight: ρ of the later steps' task slack (> 0).
-        settings: OSQP settings over :data:`~mmqp.resolve.mpc_qp.HORIZON_SETTINGS`.
+        settings: daqp settings over :data:`~mmqp.resolve.mpc_qp.HORIZON_SETTINGS`.
         proximal_weight: μ ≥ 0, used when N > 1 (default
             :data:`~mmqp.resolve.mpc_options.DEFAULT_PROXIMAL`).
         speed: ``law`` (the speed law's timing), ``slower`` (a progress speed ν_k
@@ -257,7 +258,7 @@ class RecedingHorizon(Resolver):
         Raises:
             ParameterError: The resolver was not bound to a controller, or solve was
                 called without :meth:`observe` this tick.
-            NoSolutionFound: OSQP failed and the fallback is ``raise``.
+            NoSolutionFound: The horizon QP failed and the fallback is ``raise``.
         """
         t0 = time.perf_counter()
         if self._context is None or self._observed is None or self._qp is None:
@@ -406,7 +407,7 @@ class RecedingHorizon(Resolver):
                 "as .problem",
                 problem,
                 status,
-                "osqp",
+                "daqp",
             )
         result = self._pinv.solve(J, b, v0, bounds)
         if not math.isfinite(float(np.dot(result.v, result.v))):
@@ -415,7 +416,7 @@ class RecedingHorizon(Resolver):
                 "is not finite",
                 problem,
                 status,
-                "osqp",
+                "daqp",
             )
         logger.warning("mpc: %s; using the saturated pseudo-inverse for this tick", status)
         elapsed = time.perf_counter() - t0

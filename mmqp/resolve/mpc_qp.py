@@ -1,4 +1,4 @@
-"""The sparse QP of the ``mpc`` resolver, laid out once and updated in place in OSQP.
+"""The QP of the ``mpc`` resolver in its sparse layout, filled in place every tick.
 
 Decision variable (N steps, n inputs, ns states, 3 task rows)::
 
@@ -23,10 +23,11 @@ tick's box (the δs_1 rows only carry the predicted state, which no cost or
 task row reads).
 
 The constraint matrix has a fixed sparsity pattern (the pattern of A_k and B_k,
-dense task blocks, identity rows for the box), so OSQP is set up once and each
-tick only ``update``-s q, l, u and the matrix values, warm-started from the
-previous solution (OSQP's default). The dense matrix is filled block by block
-and its pattern's entries are read out in CSC order.
+dense task blocks, identity rows for the box); it is filled block by block,
+densely. This layout is the problem's statement (its :meth:`HorizonQP.matrices`
+are what a failure report carries, and what the tests check a solution
+against); the solve condenses it onto the inputs and solves that exactly with
+daqp (:mod:`mmqp.resolve.mpc_condensed`).
 """
 
 from __future__ import annotations
@@ -37,29 +38,17 @@ from typing import Any, NamedTuple
 import numpy as np
 import scipy.sparse
 
+from .mpc_condensed import condense, expand, solve_condensed
 from .mpc_model import Prediction
 
 __all__ = ["HORIZON_SETTINGS", "INFINITY", "HorizonQP", "Layout", "TaskRows"]
 
-#: What stands for an infinite bound in OSQP's data.
+#: What stands for an infinite bound in the problem's data.
 INFINITY = 1e20
 
-#: OSQP's status value of a solved problem.
-OSQP_SOLVED = 1
-
-#: OSQP settings of the horizon QP. Polishing solves the KKT system of the active set
-#: OSQP found, so a polished answer is exact; eps 1e-6 rather than 1e-8 took about
-#: 0.6–0.75× the tick time in interleaved runs on the chair (the first move is held to
-#: eq. (11) within 1e-6 in the tests).
-HORIZON_SETTINGS: Mapping[str, Any] = {
-    "eps_abs": 1e-6,
-    "eps_rel": 1e-6,
-    "polishing": True,
-    "polish_refine_iter": 10,
-    "max_iter": 20000,
-    "adaptive_rho_interval": 25,
-    "verbose": False,
-}
+#: daqp settings of the horizon QP (primal_tol as for the per-tick QP: an inactive
+#: bound could otherwise be crossed by up to daqp's default 1e-6).
+HORIZON_SETTINGS: Mapping[str, Any] = {"primal_tol": 1e-9}
 
 
 class Layout(NamedTuple):
@@ -177,14 +166,14 @@ def _pattern(lay: Layout) -> np.ndarray:
 
 
 class HorizonQP:
-    """The horizon QP of N steps, with its OSQP solver set up on the first solve.
+    """The horizon QP of N steps, filled each tick and solved condensed by daqp.
 
     Args:
         weights: (n,) diagonal of W (> 0).
         dts: (N,) step lengths [s].
         ns: States per step.
         slack_weight: ρ of the later steps' task slack.
-        settings: OSQP settings, merged over :data:`HORIZON_SETTINGS`.
+        settings: daqp settings, merged over :data:`HORIZON_SETTINGS`.
         proximal_weight: μ ≥ 0 of the pull towards the nominal inputs (N > 1 only).
         speed_price: π, the price of progress [cost per m/s of a one-tick step], or
             None for no progress speeds (the speed law's timing).
@@ -223,13 +212,13 @@ class HorizonQP:
         self._w = [scale[k] * weights for k in range(N)]
         self._w_prox = [prox * w for w in self._w]
         nz = np.flatnonzero(diag)
+        self._p_diag = diag
         self._P = scipy.sparse.csc_matrix((diag[nz], (nz, nz)), shape=(lay.size, lay.size))
         self._q = np.zeros(lay.size)
         if lay.speeds:
             for k in range(1, N):
                 self._q[lay.nu(k)] = -scale[k] * float(speed_price)  # type: ignore[arg-type]
         self._l, self._u = np.empty(lay.rows), np.empty(lay.rows)
-        self._solver: Any = None
         self.iterations = 0
 
     def fill(self, pred: Prediction, J0: np.ndarray, task: TaskRows) -> None:
@@ -267,31 +256,24 @@ class HorizonQP:
         np.clip(up, -INFINITY, INFINITY, out=up)
 
     def solve(self) -> tuple[np.ndarray | None, str]:
-        """Solve the filled problem: ``(z, "ok")`` or ``(None, OSQP's status)``."""
-        values = self._dense[self._rows, self._cols]
-        if self._solver is None:
-            import osqp
+        """Solve the filled problem: ``(z, "ok")`` or ``(None, daqp's status)``.
 
-            self._pattern.data[:] = values
-            self._solver = osqp.OSQP()
-            self._solver.setup(
-                P=self._P, q=self._q, A=self._pattern, l=self._l, u=self._u, **self.settings
-            )
-        else:
-            self._solver.update(q=self._q, l=self._l, u=self._u, Ax=values)
-        result = self._solver.solve(raise_error=False)
-        self.iterations = int(result.info.iter)
-        if result.info.status_val != OSQP_SOLVED or not np.all(np.isfinite(result.x)):
-            return None, f"osqp: {result.info.status}"
-        return np.array(result.x, dtype=float), "ok"
+        The problem is condensed onto the inputs and solved exactly by daqp
+        (:mod:`mmqp.resolve.mpc_condensed`); z is given back in this layout.
+        """
+        lay = self.layout
+        problem = condense(lay, self._dense, self._q, self._p_diag, self._l, self._u)
+        x, status, self.iterations = solve_condensed(problem, self.settings)
+        if x is None:
+            return None, status
+        return expand(lay, problem, x), "ok"
 
     def reset(self) -> None:
-        """Forget the solver (set up again on the next solve: no warm start from a failure)."""
-        self._solver = None
+        """Nothing to forget: every solve starts from an empty working set."""
 
     def matrices(self) -> dict[str, Any]:
         """Return the current problem (P, q, A, l, u) as copies, for a failure report."""
-        A = self._pattern.copy()
+        A = scipy.sparse.csc_matrix(self._pattern, copy=True)
         A.data[:] = self._dense[self._rows, self._cols]
         return {"P": self._P.copy(), "q": self._q.copy(), "A": A, "l": self._l.copy(),
                 "u": self._u.copy()}  # fmt: skip

@@ -5,7 +5,10 @@ A test helper, not part of the installed packages: the browser tests
 ``tools/make_screenshot.py`` use it.
 
 Chromium runs with :data:`CHROMIUM_FLAGS` (headless, no sandbox, no GPU, no
-background network traffic), a fresh ``--user-data-dir`` each time, a virtual window of
+background network traffic), a fresh ``--user-data-dir`` each time (removed
+with retries: Chromium's helpers may still write to it as it exits), in a
+process group of its own that is killed whole when it exits or times out, a
+virtual window of
 :data:`WINDOW` pixels and ``--virtual-time-budget`` so the page's scripts and
 WebGL have drawn before the capture. WebGL runs on SwiftShader, Chromium's
 CPU renderer (``--enable-unsafe-swiftshader``: the page is our own file).
@@ -22,13 +25,16 @@ saturation, not hue).
 from __future__ import annotations
 
 import colorsys
+import contextlib
 import json
 import logging
 import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
@@ -75,8 +81,17 @@ WINDOW = (1280, 800)
 #: Virtual time the page gets before the capture [ms].
 VIRTUAL_TIME_BUDGET_MS = 4000
 
-#: Wall-clock limit of one Chromium run [s].
+#: Wall-clock limit of one Chromium run on an idle machine [s] (stretched by load).
 CHROMIUM_TIMEOUT = 120.0
+
+#: Most the load stretches :data:`CHROMIUM_TIMEOUT` (load average per core).
+MAX_LOAD_STRETCH = 5.0
+
+#: Chromium runs tried before a time-out fails the capture.
+CHROMIUM_TRIES = 2
+
+#: Tries at removing a profile folder that Chromium's helpers still write to.
+PROFILE_REMOVAL_TRIES = 10
 
 #: Screen area (left, top, right, bottom) [px] left out of :func:`check_render`:
 #: the legend overlay (top left) is HTML, not the 3D canvas.
@@ -110,6 +125,48 @@ def find_chromium() -> str | None:
     return None
 
 
+def _timeout() -> float:
+    """Wall-clock limit of one Chromium run [s]: :data:`CHROMIUM_TIMEOUT`, stretched by load.
+
+    SwiftShader draws on the CPU, so a page that takes 10 s on an idle machine
+    takes several times that when every core runs a test worker; the limit grows
+    with the load average per core (and never shrinks below the idle limit).
+    """
+    try:
+        per_core = os.getloadavg()[0] / max(os.cpu_count() or 1, 1)
+    except OSError:
+        per_core = 1.0
+    return CHROMIUM_TIMEOUT * min(max(per_core, 1.0), MAX_LOAD_STRETCH)
+
+
+def _remove_profile(folder: str) -> None:
+    """Remove a Chromium profile folder, retrying while late writers finish."""
+    for attempt in range(PROFILE_REMOVAL_TRIES):
+        shutil.rmtree(folder, ignore_errors=True)
+        if not os.path.exists(folder):
+            return
+        time.sleep(0.2 * (attempt + 1))
+    logger.warning("could not remove Chromium's profile folder %s", folder)
+
+
+def _run_once(args: list[str], timeout: float) -> subprocess.CompletedProcess[str] | None:
+    """Run Chromium in its own process group; kill the whole group on a time-out (None)."""
+    with subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    ) as proc:
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            return None
+        finally:  # Chromium's helpers outlive it now and then: none may keep writing
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+    return subprocess.CompletedProcess(args, proc.returncode, out, err)
+
+
 def _run(url: str, extra: Sequence[str], chromium: str | None, budget_ms: int) -> str:
     exe = chromium or find_chromium()
     if exe is None:
@@ -117,7 +174,8 @@ def _run(url: str, extra: Sequence[str], chromium: str | None, budget_ms: int) -
             f"Chromium is not installed ({CHROMIUM_PATH} is missing); on Debian: "
             "apt-get update && apt-get install -y chromium"
         )
-    with tempfile.TemporaryDirectory(prefix="mmqp-chromium-") as profile:
+    for attempt in range(1, CHROMIUM_TRIES + 1):
+        profile = tempfile.mkdtemp(prefix="mmqp-chromium-")
         args = [
             exe,
             *CHROMIUM_FLAGS,
@@ -127,12 +185,18 @@ def _run(url: str, extra: Sequence[str], chromium: str | None, budget_ms: int) -
             *extra,
             url,
         ]
+        timeout = _timeout()
         try:
-            proc = subprocess.run(
-                args, capture_output=True, text=True, timeout=CHROMIUM_TIMEOUT, check=False
-            )
-        except subprocess.TimeoutExpired as exc:
-            raise BrowserError(f"Chromium did not finish within {CHROMIUM_TIMEOUT:.0f} s") from exc
+            proc = _run_once(args, timeout)
+        finally:
+            _remove_profile(profile)
+        if proc is not None:
+            break
+        logger.warning("Chromium did not finish within %.0f s (try %d)", timeout, attempt)
+    else:
+        raise BrowserError(
+            f"Chromium did not finish within {timeout:.0f} s, {CHROMIUM_TRIES} times"
+        )
     if proc.returncode != 0:
         tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
         raise BrowserError(f"Chromium exited with code {proc.returncode}: {tail}")
