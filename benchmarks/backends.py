@@ -32,7 +32,7 @@ from collections.abc import Callable
 import numpy as np
 import qpsolvers
 
-from mmqp.limits import Limits
+from mmqp.limits.families import Limits
 from mmqp.resolve import Bounds, PseudoInverse
 from mmqp.resolve.qp import BACKEND_SETTINGS, NoSolutionFound, WeightedQP
 

@@ -45,8 +45,8 @@ from mmqp.experiments.sweep import (
     run_sweep,
 )
 from mmqp.experiments.tabular import csv_text
-from mmqp.io import atomic_write
-from mmqp.provenance import machine, versions
+from mmqp.files.provenance import machine, versions
+from mmqp.results.io import atomic_write
 from mmqp.scenario import Scenario
 
 #: The brief's target for 2 workers against 1.

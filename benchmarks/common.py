@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from mmqp.provenance import package_versions as installed_versions
+from mmqp.files.provenance import package_versions as installed_versions
 
 __all__ = [
     "ORDER_SEED",
@@ -182,7 +182,7 @@ def write_results(
     out: Path, name: str, report: dict, header: list[str], rows: list[list[object]]
 ) -> None:
     """Write ``out/name.json`` (the report) and ``out/name.csv`` (header + rows), atomically."""
-    from mmqp.io import atomic_write
+    from mmqp.results.io import atomic_write
 
     out.mkdir(parents=True, exist_ok=True)
     with atomic_write(out / f"{name}.json") as f:

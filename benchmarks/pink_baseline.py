@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from mmqp.limits import Limits
+from mmqp.limits.families import Limits
 from mmqp.resolve.qp import BACKEND_SETTINGS, WeightedQP
 from mmqp.resolve.qp import NATIVE_BACKENDS as QP_NATIVE  # backends with a native path
 
@@ -43,7 +43,7 @@ from .common import interleaved, timing_stats
 from .states import BenchStates
 
 if TYPE_CHECKING:
-    from mmqp.robot import Robot
+    from mmqp.robot.robot import Robot
 
 __all__ = ["PinkTick", "measure_pink", "pink_available"]
 

@@ -63,7 +63,7 @@ _RUN = (
     _PEAK
     + """
 import json, time
-from mmqp.io import save_run
+from mmqp.results.io import save_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 start = time.perf_counter()

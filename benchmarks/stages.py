@@ -61,9 +61,9 @@ import numpy as np
 import pinocchio as pin
 
 from mmqp.build import build
-from mmqp.dynamic import Compensator
-from mmqp.kinematic import KinematicController
-from mmqp.limits import Limits
+from mmqp.controller import KinematicController
+from mmqp.limits.families import Limits
+from mmqp.plant.compensation import Compensator
 from mmqp.resolve import Bounds, PseudoInverse
 from mmqp.resolve.qp import NoSolutionFound, WeightedQP
 from mmqp.scenario import DEFAULT_LIMITS, LIMIT_FAMILIES

@@ -24,8 +24,8 @@ import numpy as np
 import pinocchio as pin
 
 from mmqp.build import Simulation, build
-from mmqp.path import PathSample
-from mmqp.run import Run
+from mmqp.path.path import PathSample
+from mmqp.results.run import Run
 from mmqp.scenario import LIMIT_FAMILIES, Scenario
 from mmqp.sim import simulate
 

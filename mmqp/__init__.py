@@ -37,52 +37,52 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 #: Public name -> the module that defines it (imported on first use).
 _LAZY = {
-    "PLANTS": "tracking",
+    "PLANTS": "plant.tracking",
     "RESOLVERS": "resolve",
-    "ROBOTS": "robot",
-    "SECONDARIES": "secondary",
-    "SPEED_LAWS": "speed",
+    "ROBOTS": "robot.robot",
+    "SECONDARIES": "secondary.objectives",
+    "SPEED_LAWS": "speed.laws",
     "Bounds": "resolve.base",
-    "Path": "path",
+    "Path": "path.path",
     "PseudoInverse": "resolve.pseudoinverse",
     "Resolution": "resolve.base",
     "Resolver": "resolve.base",
-    "Robot": "robot",
-    "RobotSpec": "robot",
-    "Run": "run",
+    "Robot": "robot.robot",
+    "RobotSpec": "robot.robot",
+    "Run": "results.run",
     "Scenario": "scenario",
-    "SpeedLaw": "speed",
-    "Secondary": "secondary",
+    "SpeedLaw": "speed.laws",
+    "Secondary": "secondary.objectives",
     "Simulation": "build",
     "Status": "resolve.base",
     "WeightedQP": "resolve.qp",
     "build": "build",
-    "load_path": "presets",
-    "load_robot": "robot",
-    "load_run": "io",
+    "load_path": "path.presets",
+    "load_robot": "robot.robot",
+    "load_run": "results.io",
     "load_scenario": "config",
-    "preset": "presets",
-    "save_run": "io",
+    "preset": "path.presets",
+    "save_run": "results.io",
     "simulate": "sim",
 }
 
 if TYPE_CHECKING:
     from .build import Simulation, build
     from .config import load_scenario
-    from .io import load_run, save_run
-    from .path import Path
-    from .presets import load_path, preset
+    from .path.path import Path
+    from .path.presets import load_path, preset
+    from .plant.tracking import PLANTS
     from .resolve import RESOLVERS
     from .resolve.base import Bounds, Resolution, Resolver, Status
     from .resolve.pseudoinverse import PseudoInverse
     from .resolve.qp import WeightedQP
-    from .robot import ROBOTS, Robot, RobotSpec, load_robot
-    from .run import Run
+    from .results.io import load_run, save_run
+    from .results.run import Run
+    from .robot.robot import ROBOTS, Robot, RobotSpec, load_robot
     from .scenario import Scenario
-    from .secondary import SECONDARIES, Secondary
+    from .secondary.objectives import SECONDARIES, Secondary
     from .sim import simulate
-    from .speed import SPEED_LAWS, SpeedLaw
-    from .tracking import PLANTS
+    from .speed.laws import SPEED_LAWS, SpeedLaw
 
 __all__ = [
     "PLANTS",

@@ -2,7 +2,7 @@
 
 The build reads it (``[tool.setuptools.dynamic]`` in ``pyproject.toml``), so it
 is the installed distribution's version too, which every Run records
-(:func:`mmqp.provenance.package_versions`); ``mmqp --version`` shows it.
+(:func:`mmqp.files.provenance.package_versions`); ``mmqp --version`` shows it.
 """
 
 __all__ = ["__version__"]

@@ -5,7 +5,7 @@ arm can reach the path, and asks each kind's registry for its object: the speed
 law (:data:`mmqp.speed.SPEED_LAWS`), the secondary objective
 (:data:`mmqp.secondary.SECONDARIES`), the resolver
 (:data:`mmqp.resolve.RESOLVERS`) and how the robot follows the command
-(:data:`mmqp.tracking.PLANTS`). It places the robot with its end effector on
+(:data:`mmqp.plant.tracking.PLANTS`). It places the robot with its end effector on
 the path's start. :func:`mmqp.sim.simulate` runs the result.
 """
 
@@ -17,19 +17,19 @@ from typing import Any
 
 import numpy as np
 
+from .controller import KinematicController
 from .errors import UnreachablePathError
-from .kinematic import KinematicController
-from .limits import Limits, default_accel_limit
-from .path import Path
-from .presets import load_path
+from .limits.families import Limits, default_accel_limit
+from .path.path import Path
+from .path.presets import load_path
+from .plant.tracking import PLANTS
 from .resolve import RESOLVERS
-from .robot import Robot
-from .robot_file import open_robot
+from .robot.file import open_robot
+from .robot.robot import Robot
 from .sanity import check_sanity
 from .scenario import Scenario
-from .secondary import SECONDARIES, max_manipulability_posture
-from .speed import SPEED_LAWS
-from .tracking import PLANTS
+from .secondary.objectives import SECONDARIES, max_manipulability_posture
+from .speed.laws import SPEED_LAWS
 
 __all__ = [
     "PLACEMENT_ITERATIONS",
@@ -56,7 +56,7 @@ class Simulation:
         path: The path.
         controller: The kinematic controller.
         q0: (nq,) initial configuration (end effector on the path start).
-        tracking: How the robot follows v_c (a :data:`~mmqp.tracking.PLANTS` kind).
+        tracking: How the robot follows v_c (a :data:`~mmqp.plant.tracking.PLANTS` kind).
     """
 
     scenario: Scenario

@@ -299,7 +299,7 @@ def resolve_path(spec: str, base_dir: str | os.PathLike[str] | None) -> str:
         ``base_dir/spec`` when that file exists, else ``spec`` unchanged (a preset
         name, an absolute file, or a file relative to the working directory).
     """
-    from .presets import PRESET_NAMES
+    from .path.presets import PRESET_NAMES
 
     if spec in PRESET_NAMES or base_dir is None or os.path.isabs(spec):
         return spec

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .run import Run
+    from .results.run import Run
 
 __all__ = [
     "ActuatorError",
@@ -70,7 +70,7 @@ class SimulationError(MmqpError):
     """A simulation could not go on (its state went non-finite, a solve failed).
 
     Attributes:
-        run: What was computed up to the failing tick (a ``mmqp.run.Run``), or None.
+        run: What was computed up to the failing tick (a ``mmqp.results.run.Run``), or None.
     """
 
     def __init__(self, message: str, run: Run | None = None) -> None:

@@ -11,7 +11,7 @@ help, unit, what it accepts) in its dataclass metadata: the checks below, the
 TOML rules of :mod:`mmqp.config` and the flags of ``mmqp run`` are generated
 from it. The names a field accepts come from the registries of
 :mod:`mmqp.speed`, :mod:`mmqp.secondary`, :mod:`mmqp.resolve` and
-:mod:`mmqp.tracking`, so a registered kind is accepted everywhere. This module
+:mod:`mmqp.plant.tracking`, so a registered kind is accepted everywhere. This module
 imports no heavy dependency (no Pinocchio, SciPy or QP backend).
 """
 
@@ -22,12 +22,13 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
+from .actuators.param_sets import check_parameter_set
+from .controller import DEFAULT_GAINS, DEFAULT_T0
 from .errors import ConfigError
-from .kinematic import DEFAULT_GAINS, DEFAULT_T0
-from .limits import DEFAULT_FAMILIES, LIMIT_FAMILIES
+from .limits.families import DEFAULT_FAMILIES, LIMIT_FAMILIES
 from .options import Option, convert
-from .param_sets import check_parameter_set
 from .plant.options import GROUND_MODELS
+from .plant.tracking import PLANTS
 from .resolve import DEFAULT_BACKEND, FALLBACKS, RESOLVERS
 from .resolve.mpc_options import (
     DEFAULT_HORIZON,
@@ -38,10 +39,9 @@ from .resolve.mpc_options import (
     SPEED_CHOICES,
 )
 from .resolve.power_defaults import DEFAULT_V0_WEIGHT
-from .secondary import SECONDARIES
-from .speed import SPEED_LAWS
-from .tracking import PLANTS
-from .weights import DEFAULT_PLATFORM_WEIGHT, WEIGHTING_NAMES
+from .resolve.weights import DEFAULT_PLATFORM_WEIGHT, WEIGHTING_NAMES
+from .secondary.objectives import SECONDARIES
+from .speed.laws import SPEED_LAWS
 
 __all__ = [
     "BUDGET_PAPER",
@@ -53,7 +53,7 @@ __all__ = [
     "Scenario",
 ]
 
-#: Where the ``energy-online`` law's prior comes from (:mod:`mmqp.speed_energy_prior`).
+#: Where the ``energy-online`` law's prior comes from (:mod:`mmqp.speed.energy.prior`).
 ONLINE_PRIORS = ("auto", "ident", "table")
 
 #: The ``error_budget`` value that means "the error the paper's ROC law is predicted to have".
@@ -78,7 +78,7 @@ class Scenario:
         robot: Robot name (``mmqp robots`` lists them) or a robot file (``*.toml``).
         path: Path preset name or the file of a point set (CSV/NPY).
         path_noise: Measurement noise per coordinate of the path's points [m],
-            smoothed out before the curvature (:mod:`mmqp.smoothing`); None
+            smoothed out before the curvature (:mod:`mmqp.path.smoothing`); None
             (``auto``): estimated for a file, no smoothing for a preset; 0: none.
         path_closed: True or False to say whether the path is a loop; None
             (``auto``): detected from the gap between its ends.
@@ -89,11 +89,11 @@ class Scenario:
         forgetting: Forgetting factor λ of ``energy-online``'s recursive fit,
             per window of 10 ticks, in [0.5, 1].
         online_prior: Where ``energy-online``'s power model starts: ``auto``,
-            ``ident`` or ``table`` (:mod:`mmqp.speed_energy_prior`).
+            ``ident`` or ``table`` (:mod:`mmqp.speed.energy.prior`).
         prior_params: The parameter set that prior is for (``plant``: ``params``).
         error_budget: Tracking-error budget of ``energy`` and ``energy-online``
             [m], ``"paper"`` (the model's RMS error of the ROC law on the path,
-            :mod:`mmqp.speed_energy_budget`) or None (no budget).
+            :mod:`mmqp.speed.energy.budget`) or None (no budget).
         distance: Progress along the path at which the run stops [m], or None.
         duration: Simulated time at which the run stops [s], or None.
         T0: Control period [s].
@@ -126,13 +126,13 @@ class Scenario:
         compensation: Use the dynamic compensation of eq. (24) (dynamic plant).
             Off by default: with the servos' fast velocity loops (≈ 8 ms against
             T0 = 50 ms) its Euler model under-predicts what the loops do in one
-            period and tracking gets worse (see :mod:`mmqp.dynamic`).
+            period and tracking gets worse (see :mod:`mmqp.plant.compensation`).
         W_v: Velocity-error weight of eq. (24), in (0, 1).
         ground: Ground model of the dynamic plant (``combined-slip``, ``kozlowski``, ``slip``,
             ``none``; :mod:`mmqp.plant.ground`).
         regeneration: Fraction λ of braking power the servos return to the bus, in [0, 1].
         params: Parameter set of the plant's and meter's estimated constants
-            (:mod:`mmqp.param_sets`): ``default``, ``paper-fit`` or a TOML file.
+            (:mod:`mmqp.actuators.param_sets`): ``default``, ``paper-fit`` or a TOML file.
         mass_scale: Plant masses over the controller's model (1: a perfect model).
         disturbance: Amplitude of seeded bounded disturbances on every coordinate
             [N or N·m] (0: none).

@@ -1,7 +1,7 @@
 """The simulation loop: a built Simulation (or a Scenario) in, a Run out.
 
 Each tick the kinematic controller computes v_c from the measured configuration;
-the robot then follows it for T0 (:mod:`mmqp.tracking`): perfectly with the
+the robot then follows it for T0 (:mod:`mmqp.plant.tracking`): perfectly with the
 ``kinematic`` plant (``pin.integrate``: the base follows the exact arc of its
 constant twist), or through eq. (24), the servos' velocity loops and the
 rigid-body plant with the ``dynamic`` one, which the energy meter integrates on
@@ -13,7 +13,7 @@ one logged), or when the progress stalls (no 1 cm of progress in
 :data:`STALL_TIME` seconds).
 
 The per-tick log keeps at most one chunk in memory and spills the rest to a
-temporary folder (:mod:`mmqp.ticklog`), so memory stays flat however long the
+temporary folder (:mod:`mmqp.results.ticklog`), so memory stays flat however long the
 run. Ctrl-C (KeyboardInterrupt) ends the loop cleanly: the Run holds every tick
 computed so far with status ``interrupted``. A non-finite command raises
 :class:`~mmqp.errors.SimulationError` naming the tick, with the partial Run
@@ -31,15 +31,15 @@ from typing import Any
 import numpy as np
 
 from .build import Simulation, build
-from .columns import log_shapes
 from .errors import SimulationError
-from .provenance import package_versions
+from .files.provenance import package_versions
 from .resolve.base import NoSolutionFound, Status
-from .robot_file import robot_meta
-from .robot_model import ESTIMATED
-from .run import Run, summarize
+from .results.columns import log_shapes
+from .results.run import Run, summarize
+from .results.ticklog import CHUNK_TICKS, TickLog
+from .robot.file import robot_meta
+from .robot.model import ESTIMATED
 from .scenario import Scenario
-from .ticklog import CHUNK_TICKS, TickLog
 
 __all__ = ["STALL_PROGRESS", "STALL_TIME", "VERSIONED_PACKAGES", "simulate"]
 
@@ -94,7 +94,7 @@ def simulate(
         progress: Called now and then with the progress along the path [m]
             (e.g. to drive a progress bar).
         log_chunk: Ticks of the per-tick log held in memory; past that the log is
-            spilled to a temporary folder chunk by chunk (:class:`mmqp.ticklog.TickLog`).
+            spilled to a temporary folder chunk by chunk (:class:`mmqp.results.ticklog.TickLog`).
             The Run's figures do not depend on it.
 
     Raises:
@@ -220,7 +220,7 @@ def _record(
     base: tuple[float, float, float],
     sim: Simulation,
 ) -> None:
-    """Log one tick (the columns of :data:`mmqp.columns.COLUMNS`)."""
+    """Log one tick (the columns of :data:`mmqp.results.columns.COLUMNS`)."""
     res, robot, metered = tick.resolution, sim.robot, sim.tracking.metered
     extras = {}
     if metered:

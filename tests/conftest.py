@@ -23,7 +23,7 @@ ROBOTS = ("paper", "tiago")
 
 @pytest.fixture(scope="session", autouse=True)
 def posture_cache(tmp_path_factory):
-    """A posture cache of the session's own (mmqp.posture_cache), never the user's."""
+    """A posture cache of the session's own (mmqp.secondary.posture_cache), never the user's."""
     folder = tmp_path_factory.mktemp("mmqp-cache")
     before = os.environ.get("MMQP_CACHE_DIR")
     os.environ["MMQP_CACHE_DIR"] = str(folder)

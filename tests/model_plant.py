@@ -42,7 +42,7 @@ class ModelPlant:
 
     Args:
         robot: The robot (for integrate).
-        model_fn: (q, v) → (M, C·v, g), e.g. an :class:`mmqp.dynamic.InputModel`.
+        model_fn: (q, v) → (M, C·v, g), e.g. an :class:`mmqp.plant.compensation.InputModel`.
     """
 
     def __init__(

@@ -12,8 +12,8 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-import mmqp.actuators
-from mmqp.actuators import (
+import mmqp.actuators.table
+from mmqp.actuators.table import (
     ACTUATOR_ROLES,
     DRIVE_ROLES,
     ROLE_ARM,
@@ -225,9 +225,9 @@ def test_public_names():
     def isort_key(name):
         return (0 if name.isupper() else 1 if name[0].isupper() else 2), name
 
-    assert mmqp.actuators.__all__ == sorted(mmqp.actuators.__all__, key=isort_key)
-    for name in mmqp.actuators.__all__:
-        assert hasattr(mmqp.actuators, name)
+    assert mmqp.actuators.table.__all__ == sorted(mmqp.actuators.table.__all__, key=isort_key)
+    for name in mmqp.actuators.table.__all__:
+        assert hasattr(mmqp.actuators.table, name)
 
 
 def test_spec_fields_are_the_table_keys():

@@ -26,7 +26,7 @@ MODULES = _modules(mmqp)
 #: Modules that must not pull in Pinocchio, SciPy or a QP backend when imported.
 LIGHT = (
     "mmqp", "mmqp.scenario", "mmqp.config", "mmqp.options", "mmqp.checks", "mmqp.registry",
-    "mmqp.speed", "mmqp.secondary", "mmqp.resolve", "mmqp.tracking", "mmqp.columns",
+    "mmqp.speed", "mmqp.secondary", "mmqp.resolve", "mmqp.plant.tracking", "mmqp.results.columns",
 )  # fmt: skip
 
 #: What "heavy" means for them.

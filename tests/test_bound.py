@@ -28,8 +28,8 @@ from mmqp.bound.problem import TRACKING_FRACTIONS
 from mmqp.bound.to_run import motion_at
 from mmqp.build import build
 from mmqp.cli import main
-from mmqp.io import load_run, save_run
 from mmqp.plant.ground import yaw_factor
+from mmqp.results.io import load_run, save_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 

@@ -21,8 +21,8 @@ from mmqp.experiments.compare import (
     run_compare,
 )
 from mmqp.experiments.sweep import cell_key
-from mmqp.io import load_run
-from mmqp.report_html import PNG_SIGNATURE
+from mmqp.results.io import load_run
+from mmqp.results.report_html import PNG_SIGNATURE
 from mmqp.scenario import Scenario
 
 PATH_PLOTS = (

@@ -14,7 +14,8 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from mmqp.cli import main
-from mmqp.energy_terms import ENERGY_TERMS
+from mmqp.energy.scopes import BUS, SCOPES
+from mmqp.energy.terms import ENERGY_TERMS
 from mmqp.errors import ConfigError
 from mmqp.experiments.compare import (
     CONSTANT_SPEED_LAWS,
@@ -36,11 +37,10 @@ from mmqp.experiments.compare_savings import (
     headline_cells,
     saving_breakdown,
 )
-from mmqp.io import load_run, save_run
-from mmqp.report_html import PNG_SIGNATURE
-from mmqp.scopes import BUS, SCOPES
-from mmqp.speed_energy_ident import cache_key
-from mmqp.speed_energy_model import PowerModel
+from mmqp.results.io import load_run, save_run
+from mmqp.results.report_html import PNG_SIGNATURE
+from mmqp.speed.energy.ident import cache_key
+from mmqp.speed.energy.model import PowerModel
 
 PATH = "circle"
 DISTANCE = 1.0

@@ -9,9 +9,9 @@ import pytest
 from model_plant import ModelPlant
 
 from mmqp.actuators import load_actuator_table
-from mmqp.dynamic import Compensator, InputModel, check_velocity_weights
 from mmqp.errors import ParameterError
 from mmqp.plant import Plant, PlantOptions
+from mmqp.plant.compensation import Compensator, InputModel, check_velocity_weights
 
 T0 = 0.05
 ARM_OUT = np.array([0.0, 0.6, -0.9, 0.0, 0.7, 0.0])

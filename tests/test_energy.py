@@ -12,11 +12,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-import mmqp.energy as energy_module
-import mmqp.energy_summary as energy_summary
-import mmqp.energy_terms as energy_terms
+import mmqp.energy.meter as energy_module
+import mmqp.energy.summary as energy_summary
+import mmqp.energy.terms as energy_terms
 from mmqp.actuators import ActuatorTable, load_actuator_table
-from mmqp.energy import (
+from mmqp.energy.meter import (
     ACTUATOR_TERMS,
     DEFAULT_SMOOTHING_SPEED,
     ENERGY_TERMS,

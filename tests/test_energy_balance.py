@@ -7,9 +7,9 @@ import pinocchio as pin
 import pytest
 
 from mmqp.actuators import load_actuator_table
-from mmqp.dynamic import InputModel
 from mmqp.energy import EnergyMeter, EnergyModel
 from mmqp.plant import Plant, PlantOptions
+from mmqp.plant.compensation import InputModel
 
 T0 = 0.05
 DURATION = 10.0

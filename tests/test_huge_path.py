@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from mmqp.path import MAX_SMOOTHED_POINTS, Path
-from mmqp.pointset import read_points
+from mmqp.path.path import MAX_SMOOTHED_POINTS, Path
+from mmqp.path.pointset import read_points
 
 #: Issue 14's target for loading and building a 1e6-point path CSV [MB].
 TARGET_MB = 250.0

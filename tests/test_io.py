@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mmqp.errors import RunFileError
-from mmqp.io import atomic_write, load_run, save_run
+from mmqp.results.io import atomic_write, load_run, save_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from mmqp.controller import KinematicController, check_gains, error_weights, task_reference
 from mmqp.errors import ParameterError
-from mmqp.kinematic import KinematicController, check_gains, error_weights, task_reference
 from mmqp.path import Path
 from mmqp.resolve import PseudoInverse
 from mmqp.secondary import NoSecondary

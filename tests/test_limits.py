@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-import mmqp.limits as limits_module
+import mmqp.limits.families as limits_module
 from mmqp.actuators import load_actuator_table
 from mmqp.errors import ActuatorError, ParameterError
-from mmqp.limits import (
+from mmqp.limits.families import (
     ACCEL_RISE_TIME,
     ACCEL_SAMPLES,
     ACCEL_SEED,

@@ -16,12 +16,12 @@ import pytest
 from mmqp.cli import main
 from mmqp.config import load_scenario
 from mmqp.errors import ConfigError, PathError
-from mmqp.io import load_run
 from mmqp.path import Path
-from mmqp.presets import PRESET_NAMES, load_path, preset
+from mmqp.path.presets import PRESET_NAMES, load_path, preset
+from mmqp.path.smoothing import estimate_noise, smooth_points
+from mmqp.results.io import load_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from mmqp.smoothing import estimate_noise, smooth_points
 
 RADIUS = 1.5  # [m]
 CENTRE = (3.0, 3.0)  # [m], as the circle preset
@@ -109,11 +109,11 @@ def test_presets_are_not_smoothed(name: str) -> None:
 
 def test_unresolvable_curvature_warns(caplog: pytest.LogCaptureFixture) -> None:
     noisy = noisy_circle(1e-2, n=100, radius=0.2, seed=4)
-    with caplog.at_level(logging.WARNING, logger="mmqp.smoothing"):
+    with caplog.at_level(logging.WARNING, logger="mmqp.path.smoothing"):
         Path.from_points(noisy, noise=None)
     assert "not resolvable" in caplog.text
     caplog.clear()
-    with caplog.at_level(logging.WARNING, logger="mmqp.smoothing"):
+    with caplog.at_level(logging.WARNING, logger="mmqp.path.smoothing"):
         Path.from_points(noisy_circle(1e-3), noise=None)
     assert "not resolvable" not in caplog.text
 
@@ -184,7 +184,7 @@ def test_near_duplicates_are_merged(caplog: pytest.LogCaptureFixture) -> None:
     points = ellipse_points(t)
     twins = points[::50] + np.array([0.35e-6, 0.0, 0.0])  # a CSV's rounding
     doubled = np.insert(points, np.arange(0, 1000, 50) + 1, twins, axis=0)
-    with caplog.at_level(logging.WARNING, logger="mmqp.pointset"):
+    with caplog.at_level(logging.WARNING, logger="mmqp.path.pointset"):
         path = Path.from_points(doubled)
     assert "merged 20 near-duplicate" in caplog.text
     assert len(path) == 1000

@@ -9,17 +9,17 @@ import pytest
 
 from mmqp.build import build
 from mmqp.cli import main
+from mmqp.controller import KinematicController
 from mmqp.errors import ConfigError, ParameterError
-from mmqp.kinematic import KinematicController
-from mmqp.presets import load_path
+from mmqp.path.presets import load_path
 from mmqp.resolve import Bounds, PseudoInverse
 from mmqp.resolve.mpc import RecedingHorizon, step_lengths
 from mmqp.resolve.mpc_model import config_of, predict, state_of, step
+from mmqp.resolve.weights import weights
 from mmqp.scenario import Scenario
 from mmqp.secondary import SECONDARIES
 from mmqp.sim import simulate
 from mmqp.speed import make_speed_law
-from mmqp.weights import weights
 
 #: How far the MPC's first move may be from eq. (11) (OSQP polished, eps 1e-8).
 SOLVER_TOLERANCE = 1e-6

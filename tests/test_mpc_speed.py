@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mmqp.cli import main
+from mmqp.controller import KinematicController
 from mmqp.errors import ConfigError, ParameterError
-from mmqp.kinematic import KinematicController
 from mmqp.path import Path
 from mmqp.resolve import PseudoInverse
 from mmqp.resolve.mpc import RecedingHorizon, progress_terms
@@ -127,7 +127,7 @@ def test_planned_progress_grows_with_its_price(prices):
 
 
 def test_the_price_comes_from_the_power_model():
-    from mmqp.speed_energy_prior import prior_model
+    from mmqp.speed.energy.prior import prior_model
 
     robot = load_robot("paper")
     scenario = Scenario(resolver="mpc", mpc_speed="slower", online_prior="table")
@@ -140,7 +140,7 @@ def test_the_price_comes_from_the_power_model():
 @pytest.mark.slow
 def test_an_identified_price_runs_the_identification_once_without_recursion(tmp_path, monkeypatch):
     """The identification's runs build the mpc resolver too: with its timing off, no loop."""
-    from mmqp.speed_energy_ident import cached_fit
+    from mmqp.speed.energy.ident import cached_fit
 
     monkeypatch.setenv("MMQP_CACHE_DIR", str(tmp_path))
     robot = load_robot("paper")

@@ -8,11 +8,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mmqp.build import build
-from mmqp.columns import RUN_ARRAYS
+from mmqp.controller import LOST_DISTANCE, KinematicController
 from mmqp.errors import ParameterError
-from mmqp.kinematic import LOST_DISTANCE, KinematicController
-from mmqp.nearest import GlobalSearch, window_nearest
 from mmqp.path import Path
+from mmqp.path.nearest import GlobalSearch, window_nearest
+from mmqp.results.columns import RUN_ARRAYS
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 
@@ -274,7 +274,7 @@ class ReferencePath(Path):
 @pytest.mark.parametrize("which", ["ellipse", "figure-eight", "wave"])
 def test_compiled_search_gives_the_runs_of_the_plain_search(paper, which):
     """Default scenario, a self-crossing loop and an open path: the same Runs (1e-9)."""
-    from mmqp.presets import preset
+    from mmqp.path.presets import preset
 
     base = {"ellipse": preset("ellipse"), "figure-eight": figure_eight(), "wave": open_wave()}[
         which

@@ -32,7 +32,7 @@ from mmqp.experiments.paper import (
     table2_saving,
 )
 from mmqp.experiments.report import format_table
-from mmqp.io import load_run
+from mmqp.results.io import load_run
 
 PAPER_TEXT = (
     Path(__file__).resolve().parents[1].parent
@@ -446,8 +446,8 @@ EXPERIMENT_MODULES = [
     "mmqp.experiments.tabular", "mmqp.experiments.compare", "mmqp.experiments.compare_plan",
     "mmqp.experiments.compare_run", "mmqp.experiments.compare_figures",
     "mmqp.experiments.compare_output", "mmqp.experiments.sweep", "mmqp.experiments.sweep_spec",
-    "mmqp.experiments.sweep_table", "mmqp.experiments.sweep_report", "mmqp.plots",
-    "mmqp.provenance", "mmqp.report_html",
+    "mmqp.experiments.sweep_table", "mmqp.experiments.sweep_report", "mmqp.results.plots",
+    "mmqp.files.provenance", "mmqp.results.report_html",
 ]  # fmt: skip
 
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from mmqp.actuators import load_actuator_table
+from mmqp.actuators.param_sets import load_parameter_set, resolve_values
 from mmqp.experiments.paper_fit import FIT_DISTANCE, fit_targets, table1_readings_power
 from mmqp.experiments.paper_validation import format_validation, validation_rows
-from mmqp.param_sets import load_parameter_set, resolve_values
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -13,7 +13,7 @@ from mmqp.experiments.paper_setup import (
     table1_time_ratio,
     table2_v_max,
 )
-from mmqp.presets import load_path
+from mmqp.path.presets import load_path
 
 
 def test_the_roc_gain_reproduces_table_1s_time_ratio():

@@ -7,14 +7,14 @@ from pathlib import Path
 import pytest
 
 from mmqp.actuators import load_actuator_table
-from mmqp.errors import ConfigError
-from mmqp.param_sets import (
+from mmqp.actuators.param_sets import (
     PARAMETER_SETS,
     apply_values,
     load_parameter_set,
     parameter_table,
     resolve_values,
 )
+from mmqp.errors import ConfigError
 from mmqp.scenario import Scenario
 
 
@@ -73,8 +73,8 @@ def test_shipped_sets_load_within_ranges(table):
 
 
 def test_the_dynamic_plant_meters_with_the_set(table, tmp_path):
+    from mmqp.plant.tracking import dynamic_tracking
     from mmqp.robot import load_robot
-    from mmqp.tracking import dynamic_tracking
 
     name = _set(tmp_path, '"drive.electronics_power" = 9.0')
     tracking = dynamic_tracking(Scenario(params=name), load_robot("paper"))

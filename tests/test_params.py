@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from mmqp.actuators import load_actuator_table
+from mmqp.actuators.constants import ESTIMATED, SOURCED, parameter_rows
 from mmqp.cli import main
 from mmqp.errors import ActuatorError
-from mmqp.params import ESTIMATED, SOURCED, parameter_rows
 
 SHIPPED = Path(__file__).resolve().parents[1] / "urdf" / "actuators.toml"
 

@@ -12,10 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-import mmqp.path as path_module
+import mmqp.path.path as path_module
 from mmqp.errors import ParameterError, PathError
 from mmqp.path import Path, PathSample
-from mmqp.presets import preset
+from mmqp.path.presets import preset
 
 CURVATURE_RTOL = 0.01  # the brief: within 1 % with 1000 points per loop
 POINTS_PER_LOOP = 1000
@@ -727,7 +727,7 @@ def test_public_names_resolve() -> None:
         assert hasattr(path_module, name)
 
 
-@pytest.mark.parametrize("name", ["mmqp.curvature", "mmqp.nearest", "mmqp.pointset"])
+@pytest.mark.parametrize("name", ["mmqp.path.curvature", "mmqp.path.nearest", "mmqp.path.pointset"])
 def test_the_modules_path_builds_on_export_sorted_names(name: str) -> None:
     module = importlib.import_module(name)
     kind = lambda n: (0 if n.isupper() else 1 if n[0].isupper() else 2, n)  # noqa: E731

@@ -17,7 +17,6 @@ import pytest
 from model_plant import ModelPlant
 
 from mmqp.actuators import load_actuator_table
-from mmqp.dynamic import InputModel, velocity_input_model
 from mmqp.errors import ParameterError, SimulationError
 from mmqp.plant import (
     FRICTION_SPEED,
@@ -27,6 +26,7 @@ from mmqp.plant import (
     default_track_factor,
     motor_map,
 )
+from mmqp.plant.compensation import InputModel, velocity_input_model
 
 T0 = 0.05
 DT = 1e-3
@@ -70,7 +70,7 @@ PLANT_MODULES = (
     "mmqp.plant.ground",
     "mmqp.plant.stepping",
     "mmqp.plant.plant",
-    "mmqp.dynamic",
+    "mmqp.plant.compensation",
 )
 
 
@@ -110,12 +110,12 @@ def test_lazy_names_are_the_submodules_and_unknown_names_raise():
     assert plant_package.Plant is plant_module.Plant
     assert plant_package.GROUND_MODELS is options.GROUND_MODELS
     assert set(plant_package.__all__) <= set(dir(plant_package))
-    with pytest.raises(AttributeError, match=r"'mmqp.plant' has no attribute 'InputModel'"):
-        plant_package.InputModel  # noqa: B018
+    with pytest.raises(AttributeError, match=r"'mmqp.plant' has no attribute 'InputModels'"):
+        plant_package.InputModels  # noqa: B018
 
 
 def test_friction_smoothing_is_the_energy_meters():
-    energy = importlib.import_module("mmqp.energy")
+    energy = importlib.import_module("mmqp.energy.meter")
     assert energy.DEFAULT_SMOOTHING_SPEED == FRICTION_SPEED
 
 
@@ -467,7 +467,7 @@ def test_saturated_steps_match_the_unsaturated_path_elsewhere(paper, table):
 
 
 def test_meter_recovers_the_motor_torque(paper, table):
-    energy = importlib.import_module("mmqp.energy")
+    energy = importlib.import_module("mmqp.energy.meter")
     plant = Plant(paper, table)
     plant.reset(paper.configuration(0.0, 0.0, 0.0, ARM_OUT))
     out = plant.step(np.array([0.2, 0.3, 0.2, -0.1, 0.1, 0.2, 0.1, 0.3]), T0)

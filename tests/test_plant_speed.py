@@ -19,9 +19,9 @@ from mmqp.build import build
 from mmqp.energy import EnergyMeter
 from mmqp.experiments.paper import paper_plan
 from mmqp.plant import Plant, PlantOptions
+from mmqp.plant.tracking import DynamicTracking
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from mmqp.tracking import DynamicTracking
 
 #: Relative tolerance of "the same run" (the loops only re-associate sums).
 RTOL = 1e-9

@@ -2,8 +2,15 @@ import numpy as np
 import pytest
 
 from mmqp.errors import MmqpError
-from mmqp.plots import figure_png, label_panel, plot_currents, plot_power, plot_top_view, pyplot
-from mmqp.report_html import PNG_SIGNATURE
+from mmqp.results.plots import (
+    figure_png,
+    label_panel,
+    plot_currents,
+    plot_power,
+    plot_top_view,
+    pyplot,
+)
+from mmqp.results.report_html import PNG_SIGNATURE
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from mmqp.errors import UnreachablePathError
-from mmqp.posture_cache import CACHE_OFF, cache_folder, cached_posture, posture_key
 from mmqp.secondary import max_manipulability_posture, search_posture
+from mmqp.secondary.posture_cache import CACHE_OFF, cache_folder, cached_posture, posture_key
 
 SETTINGS = {"weight": 1.0}
 

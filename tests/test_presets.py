@@ -1,4 +1,4 @@
-"""Tests of mmqp.presets: every preset builds and has its documented shape."""
+"""Tests of mmqp.path.presets: every preset builds and has its documented shape."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-import mmqp.presets as presets_module
+import mmqp.path.presets as presets_module
 from mmqp.errors import ParameterError, PathError, PresetNotFoundError
 from mmqp.path import Path
-from mmqp.presets import (
+from mmqp.path.presets import (
     CHAIR_FILLET_RADIUS,
     CHAIR_VERTICES,
     PRESET_DOCS,

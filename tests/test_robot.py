@@ -341,7 +341,7 @@ def test_negative_armature_is_rejected():
 
 
 def test_the_model_steps_module_exports_sorted_names():
-    import mmqp.robot_model as steps
+    import mmqp.robot.model as steps
 
     kind = lambda n: (0 if n.isupper() else 1 if n[0].isupper() else 2, n)  # noqa: E731
     assert steps.__all__ == sorted(steps.__all__, key=kind)

@@ -12,7 +12,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mmqp.actuator_estimate import (
+from mmqp.cli import main
+from mmqp.config import load_scenario
+from mmqp.errors import ConfigError, RobotModelError
+from mmqp.plant.tracking import PLANTS
+from mmqp.robot.actuator_estimate import (
     BUS_VOLTAGE,
     RANGE_FACTORS,
     SPEED_MARGIN,
@@ -20,14 +24,10 @@ from mmqp.actuator_estimate import (
     estimate_actuators,
     estimate_servo,
 )
-from mmqp.cli import main
-from mmqp.config import load_scenario
-from mmqp.errors import ConfigError, RobotModelError
-from mmqp.robot import Robot, _example_robot_data_dir
-from mmqp.robot_file import open_robot, parse_robot_file, read_robot_file
+from mmqp.robot.file import open_robot, parse_robot_file, read_robot_file
+from mmqp.robot.robot import Robot, _example_robot_data_dir
+from mmqp.robot.urdf_check import urdf_problems
 from mmqp.scenario import Scenario
-from mmqp.tracking import PLANTS
-from mmqp.urdf_check import urdf_problems
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "robots"

@@ -24,8 +24,8 @@ from mmqp.cli import format_summary, main
 from mmqp.config import load_scenario
 from mmqp.errors import MmqpError, RunFileError
 from mmqp.experiments.sweep_spec import load_sweep_spec
-from mmqp.io import load_run, save_run
 from mmqp.path import Path as MmqpPath
+from mmqp.results.io import load_run, save_run
 from mmqp.robot import load_robot, paper_robot_spec
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate

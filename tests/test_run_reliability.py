@@ -8,15 +8,15 @@ import logging
 import numpy as np
 import pytest
 
-import mmqp.io
+import mmqp.results.io
 from mmqp._entry import main as script_main
 from mmqp.build import build
 from mmqp.checks import reject
 from mmqp.cli import main
 from mmqp.config import read_toml
 from mmqp.errors import ConfigError, PathError, RunFileError
-from mmqp.io import load_run, save_run
-from mmqp.presets import load_path
+from mmqp.path.presets import load_path
+from mmqp.results.io import load_run, save_run
 from mmqp.sanity import MAX_T0, MAX_TICKS
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
@@ -75,7 +75,7 @@ def test_view_html_into_a_folder_stops_before_work(tmp_path, capsys):
 
 
 def test_a_failed_save_goes_to_a_fallback_folder(tmp_path, capsys, monkeypatch):
-    real = mmqp.io.save_run
+    real = mmqp.results.io.save_run
     calls = []
 
     def flaky(run, folder):
@@ -84,7 +84,7 @@ def test_a_failed_save_goes_to_a_fallback_folder(tmp_path, capsys, monkeypatch):
             raise OSError(28, "No space left on device")
         return real(run, folder)
 
-    monkeypatch.setattr(mmqp.io, "save_run", flaky)
+    monkeypatch.setattr(mmqp.results.io, "save_run", flaky)
     assert main(["run", *QUICK, "--out", str(tmp_path / "r")]) == 1
     err = capsys.readouterr().err
     fallback = calls[1]
@@ -101,7 +101,7 @@ def test_a_crash_between_files_leaves_the_old_run(tmp_path, run, monkeypatch):
     def crash(*args, **kwargs):
         raise OSError("simulated crash after run.npz and summary.json")
 
-    monkeypatch.setattr(mmqp.io, "_write_csv", crash)
+    monkeypatch.setattr(mmqp.results.io, "_write_csv", crash)
     with pytest.raises(OSError, match="simulated crash"):
         save_run(shorter, folder)
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
@@ -132,7 +132,7 @@ def test_unknown_header_and_summary_fields_are_ignored_with_a_warning(tmp_path, 
         return h
 
     _rewrite(tmp_path, edit)
-    with caplog.at_level(logging.WARNING, logger="mmqp.io"):
+    with caplog.at_level(logging.WARNING, logger="mmqp.results.io"):
         back = load_run(tmp_path)
     assert back.summary == run.summary
     assert "from_the_future" in caplog.text and "new_figure" in caplog.text

@@ -9,8 +9,7 @@ import pytest
 
 from mmqp.actuators import load_actuator_table
 from mmqp.energy import ENERGY_TERMS, EnergyMeter, EnergyModel
-from mmqp.errors import ParameterError
-from mmqp.scopes import (
+from mmqp.energy.scopes import (
     ADDITIVE_SCOPES,
     HEADLINE_SCOPE,
     SCOPE_DESCRIPTIONS,
@@ -21,6 +20,7 @@ from mmqp.scopes import (
     scope_label,
     scope_terms,
 )
+from mmqp.errors import ParameterError
 
 #: The meter's internal step [s] and samples per tick of the random runs.
 STEP = 1e-3
@@ -46,7 +46,9 @@ def metered():
 
 def test_every_meter_term_is_classified_and_nothing_else():
     unclassified = [t for t in ENERGY_TERMS if t not in TERM_SCOPES]
-    assert not unclassified, f"meter terms with no scope in mmqp.scopes.TERM_SCOPES: {unclassified}"
+    assert not unclassified, (
+        f"meter terms with no scope in mmqp.energy.scopes.TERM_SCOPES: {unclassified}"
+    )
     assert set(TERM_SCOPES) <= set(ENERGY_TERMS), "TERM_SCOPES names a term the meter lacks"
     for term, scopes in TERM_SCOPES.items():
         assert scopes and set(scopes) <= set(ADDITIVE_SCOPES), term

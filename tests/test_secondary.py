@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from mmqp.errors import ParameterError, UnreachablePathError
 from mmqp.path import PathSample
-from mmqp.secondary import (
+from mmqp.secondary.objectives import (
     ManipulabilityGradient,
     NoSecondary,
     PaperSecondary,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from mmqp.build import build
+from mmqp.controller import KinematicController
 from mmqp.errors import ConfigError, SimulationError
-from mmqp.kinematic import KinematicController
 from mmqp.limits import Limits, default_accel_limit
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate

@@ -13,18 +13,18 @@ from hypothesis import strategies as st
 from mmqp.cli import main
 from mmqp.errors import MmqpError, ParameterError
 from mmqp.path import Path
-from mmqp.presets import preset
+from mmqp.path.presets import preset
 from mmqp.scenario import Scenario
 from mmqp.speed import SPEED_LAWS
-from mmqp.speed_energy import curve_caps, energy_law, platform_curvature
-from mmqp.speed_energy_ident import cache_key
-from mmqp.speed_energy_model import (
+from mmqp.speed.energy.ident import cache_key
+from mmqp.speed.energy.law import curve_caps, energy_law, platform_curvature
+from mmqp.speed.energy.model import (
     IdentificationError,
     PowerModel,
     PowerSample,
     fit_power_model,
 )
-from mmqp.speed_energy_profile import DEFAULT_SPEED_STEPS, MIN_SPEED, optimal_profile
+from mmqp.speed.energy.profile import DEFAULT_SPEED_STEPS, MIN_SPEED, optimal_profile
 
 # The coefficients measured on the paper robot (issue 12), before the new ground default.
 KNOWN = PowerModel(p0=44.9, c1=122.4, c2=90.5, d1=30.0, d2=15.0)
@@ -207,7 +207,7 @@ def test_a_kinematic_scenario_is_identified_on_the_metered_plant():
     """The power model needs the meter: `--plant kinematic --speed-law energy` used to fail."""
     from mmqp.robot import load_robot
     from mmqp.scenario import Scenario
-    from mmqp.speed_energy_ident import cache_key, identification_scenario
+    from mmqp.speed.energy.ident import cache_key, identification_scenario
 
     robot = load_robot("paper")
     kinematic = Scenario(plant="kinematic", resolver="mpc", mpc_speed="vmax")

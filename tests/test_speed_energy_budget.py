@@ -13,20 +13,20 @@ from mmqp.build import build
 from mmqp.cli import main
 from mmqp.config import load_scenario
 from mmqp.errors import ConfigError
-from mmqp.presets import load_path
+from mmqp.path.presets import load_path
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from mmqp.speed_energy import energy_law, platform_curvature
-from mmqp.speed_energy_budget import BudgetError, budget_cap, paper_error, predicted_rms
-from mmqp.speed_energy_error import (
+from mmqp.speed.energy.budget import BudgetError, budget_cap, paper_error, predicted_rms
+from mmqp.speed.energy.error import (
     ErrorFit,
     ErrorModel,
     ErrorSample,
     error_features,
     fit_error_model,
 )
-from mmqp.speed_energy_ident import cache_key, identify_all
-from mmqp.speed_energy_model import IdentificationError, PowerModel
+from mmqp.speed.energy.ident import cache_key, identify_all
+from mmqp.speed.energy.law import energy_law, platform_curvature
+from mmqp.speed.energy.model import IdentificationError, PowerModel
 
 # Coefficients of the order identified on the paper robot (docs/energy-law.md).
 KNOWN = ErrorModel(e0=2e-5, e1=1e-4, e2=3e-3, e3=6e-5)

@@ -9,18 +9,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mmqp.actuators.param_sets import parameter_table
 from mmqp.cli import main
 from mmqp.errors import ConfigError, ParameterError
-from mmqp.param_sets import parameter_table
 from mmqp.path import Path
 from mmqp.scenario import Scenario
 from mmqp.speed import SPEED_LAWS
-from mmqp.speed_energy import energy_law
-from mmqp.speed_energy_model import FIT_TERMS, PowerModel
-from mmqp.speed_energy_online import OnlineEnergySpeed, prior_std, regressors
-from mmqp.speed_energy_prior import Prior, table_model
-from mmqp.speed_energy_profile import optimal_profile
-from mmqp.speed_energy_rls import RecursiveFit
+from mmqp.speed.energy.law import energy_law
+from mmqp.speed.energy.model import FIT_TERMS, PowerModel
+from mmqp.speed.energy.online import OnlineEnergySpeed, prior_std, regressors
+from mmqp.speed.energy.prior import Prior, table_model
+from mmqp.speed.energy.profile import optimal_profile
+from mmqp.speed.energy.rls import RecursiveFit
 
 KNOWN = PowerModel(p0=44.9, c1=122.4, c2=90.5, d1=30.0, d2=15.0)
 
@@ -166,7 +166,7 @@ def test_law_on_a_straight_line_logs_the_missing_excitation_once(paper, caplog):
     plant = PowerModel(KNOWN.p0 - 25.0, KNOWN.c1, KNOWN.c2)
     rng = np.random.default_rng(4)
     s, v = 0.0, 0.45
-    with caplog.at_level(logging.INFO, logger="mmqp.speed_energy_online"):
+    with caplog.at_level(logging.INFO, logger="mmqp.speed.energy.online"):
         while s < 30.0:
             law.observe(s, v, 0.0, float(plant.power(v, 0.0)) + 0.5 * rng.standard_normal())
             s += v * 0.05
@@ -222,7 +222,7 @@ def test_run_adapts_toward_the_plants_own_identification(paper):
     """Prior: the `default` set's identification; plant: `paper-fit`. 15 m of the flower."""
     from mmqp.build import build
     from mmqp.sim import simulate
-    from mmqp.speed_energy_ident import identify
+    from mmqp.speed.energy.ident import identify
 
     scenario = Scenario(
         path="flower", speed_law="energy-online", v_max=0.7, distance=15.0,

@@ -27,7 +27,7 @@ from mmqp.experiments.sweep import (
     write_sweep_report,
 )
 from mmqp.experiments.tabular import csv_text, format_row, markdown_table, text_table
-from mmqp.report_html import PNG_SIGNATURE
+from mmqp.results.report_html import PNG_SIGNATURE
 from mmqp.scenario import Scenario
 
 #: A sweep of 12 short kinematic cells (the point is the machinery, not the physics).

@@ -1,4 +1,4 @@
-"""Bounded memory for long runs: the chunked, spilled per-tick log (mmqp.ticklog)."""
+"""Bounded memory for long runs: the chunked, spilled per-tick log (mmqp.results.ticklog)."""
 
 import gc
 import pickle
@@ -12,13 +12,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mmqp.columns import log_shapes
-from mmqp.io import load_run, save_run
 from mmqp.resolve.base import Status
-from mmqp.run import summarize
+from mmqp.results.columns import log_shapes
+from mmqp.results.io import load_run, save_run
+from mmqp.results.run import summarize
+from mmqp.results.ticklog import CHUNK_TICKS, SPILL_PREFIX, SpilledArrays, TickLog, iter_chunks
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from mmqp.ticklog import CHUNK_TICKS, SPILL_PREFIX, SpilledArrays, TickLog, iter_chunks
 
 #: Wall-clock columns: they differ between two runs of the same scenario.
 TIMED = {"solve_time"}
@@ -144,7 +144,7 @@ def test_a_spilled_run_has_the_same_figures_and_files_as_one_in_memory(tmp_path)
 
 MEASURE = """
 import resource, sys
-from mmqp.io import save_run
+from mmqp.results.io import save_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 run = simulate(Scenario(distance=float(sys.argv[1]), plant="kinematic"), log_chunk=1024)

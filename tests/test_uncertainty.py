@@ -129,8 +129,8 @@ def test_opposed_entries_keep_the_no_load_friction():
 
 @pytest.mark.slow
 def test_paper_uncertainty_gives_table_1_an_interval_per_scope(tmp_path):
+    from mmqp.energy.scopes import SCOPES
     from mmqp.experiments.paper_uncertainty import table1_uncertainty
-    from mmqp.scopes import SCOPES
 
     stats = table1_uncertainty(load_actuator_table(), tmp_path, 3, scale=0.02, seed=2)
     assert set(stats) == set(SCOPES)

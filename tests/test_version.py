@@ -13,8 +13,8 @@ import mmqp
 from mmqp._version import __version__
 from mmqp.cli import main
 from mmqp.experiments.sweep import versions as sweep_versions
-from mmqp.io import load_run, save_run
-from mmqp.provenance import package_versions
+from mmqp.files.provenance import package_versions
+from mmqp.results.io import load_run, save_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 

@@ -24,8 +24,8 @@ import umsgpack
 import viz
 from mmqp.cli import build_parser, main
 from mmqp.errors import ParameterError, RunFileError
-from mmqp.io import save_run
-from mmqp.run import Run
+from mmqp.results.io import save_run
+from mmqp.results.run import Run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 from viz.page import COMMANDS_VARIABLE, static_html

@@ -16,10 +16,10 @@ import psutil
 import pytest
 
 import viz
-from mmqp.io import save_run
+from mmqp.files.tempdirs import private_folder, remove_stale
+from mmqp.results.io import save_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from mmqp.tempdirs import private_folder, remove_stale
 from viz.live import FOLDER_PREFIX
 from viz.scene import SceneOptions, build_scene
 from viz.server import loopback_host, loopback_origin

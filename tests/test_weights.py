@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-import mmqp.weights as weights_module
+import mmqp.resolve.weights as weights_module
 from mmqp.actuators import load_actuator_table
 from mmqp.errors import ActuatorError, ParameterError
-from mmqp.weights import (
+from mmqp.resolve.weights import (
     DEFAULT_PLATFORM_WEIGHT,
     PLATFORM_ACTUATORS,
     WEIGHTING_NAMES,
@@ -82,7 +82,7 @@ def test_unequal_side_motors_drop_the_cross_term_and_warn(paper, caplog):
     right = dataclasses.replace(table.by_name("right"), viscous_friction=2.0)
     specs = tuple(right if s.name == "right" else s for s in table.actuators)
     table = dataclasses.replace(table, actuators=specs)
-    with caplog.at_level(logging.WARNING, logger="mmqp.weights"):
+    with caplog.at_level(logging.WARNING, logger="mmqp.resolve.weights"):
         w = weights("energy", paper, table)
     assert "cross term" in caplog.text
     c_l, c_r = energy_coefficient(table.by_name("left")), energy_coefficient(right)
@@ -90,7 +90,7 @@ def test_unequal_side_motors_drop_the_cross_term_and_warn(paper, caplog):
     rg = paper.spec.wheel_radius * table.chain_ratio
     assert w[0] == pytest.approx((c_l + c_r) / rg**2 / c_min, rel=1e-12)
     caplog.clear()
-    with caplog.at_level(logging.WARNING, logger="mmqp.weights"):
+    with caplog.at_level(logging.WARNING, logger="mmqp.resolve.weights"):
         weights("energy", paper)  # identical sides: exactly diagonal, no warning
     assert not caplog.records
 

@@ -5,7 +5,7 @@ A generated block sits between ``<!-- generated: NAME -->`` and
 
 - ``scenario-options``: every Scenario field, from its Option metadata
   (:data:`mmqp.scenario.OPTIONS`);
-- ``run-columns``: the Run's per-tick arrays (:data:`mmqp.columns.COLUMNS`);
+- ``run-columns``: the Run's per-tick arrays (:data:`mmqp.results.columns.COLUMNS`);
 - ``registries``: the kinds each registry holds.
 
 Run ``python tools/gen_docs.py`` after changing them; ``--check`` (what
@@ -67,7 +67,7 @@ def scenario_options() -> str:
 
 def run_columns() -> str:
     """The table of a Run's arrays."""
-    from mmqp.columns import markdown_table
+    from mmqp.results.columns import markdown_table
 
     return markdown_table()
 

@@ -7,7 +7,7 @@ a static, self-contained HTML export. ``mmqp view`` is its command line.
 
 Typical use::
 
-    from mmqp.io import load_run
+    from mmqp.results.io import load_run
     from viz import SceneOptions, build_scene, write_html
 
     scene = build_scene([("law", load_run("runs/a")), ("QP", load_run("runs/b"))],

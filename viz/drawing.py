@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 from meshcat.commands import SetObject
 
-from mmqp.run import Run
+from mmqp.results.run import Run
 
 from .commands import hex_rgb, scene_path, set_object, set_transform, translation
 from .visuals import RobotVisuals, color_int, safe_name, visual_object

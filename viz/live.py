@@ -18,7 +18,7 @@ The temporary folder (``mmqp-view-<pid>-…`` under the system's temporary
 directory: the page, the server's log) goes on every exit path: :meth:`close`
 removes it (normal exit, exception, Ctrl-C, and SIGTERM inside
 :func:`sigterm_as_interrupt`), and the next viewer removes the folders of
-viewers that were killed (SIGKILL), see :mod:`mmqp.tempdirs`.
+viewers that were killed (SIGKILL), see :mod:`mmqp.files.tempdirs`.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ import zmq
 
 from mmqp.checks import accepted_number, reject
 from mmqp.errors import MmqpError
-from mmqp.tempdirs import private_folder
+from mmqp.files.tempdirs import private_folder
 
 from .page import live_html
 from .scene import ROOT, Scene

@@ -60,9 +60,9 @@ from meshcat.path import Path as MeshcatPath
 
 from mmqp.checks import check_choice, check_integer, check_number, one_of, reject
 from mmqp.errors import MmqpError, ParameterError, RunFileError
-from mmqp.presets import load_path
-from mmqp.robot_file import robot_from_meta
-from mmqp.run import Run
+from mmqp.path.presets import load_path
+from mmqp.results.run import Run
+from mmqp.robot.file import robot_from_meta
 
 from .cameras import CAMERA_NAMES, CameraPreset, camera_object, camera_presets
 from .commands import (

@@ -43,7 +43,7 @@ from meshcat.servers.zmqserver import (
     ZMQWebSocketBridge,
 )
 
-from mmqp.io import write_json
+from mmqp.results.io import write_json
 
 __all__ = [
     "LOOPBACK",

@@ -34,7 +34,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from mmqp.errors import RobotModelError
-from mmqp.robot import Robot
+from mmqp.robot.robot import Robot
 
 __all__ = [
     "DEFAULT_COLOR",

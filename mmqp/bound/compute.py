@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from ..errors import ConfigError, MmqpError
-from ..limits import default_accel_limit
+from ..limits.families import default_accel_limit
 from ..plant.drive import build_drive
 from ..plant.ground import ground_forces
 from .casadi_import import require_casadi
@@ -22,7 +22,7 @@ from .warm import warm_run, warm_trajectory
 
 if TYPE_CHECKING:
     from ..build import Simulation
-    from ..run import Run
+    from ..results.run import Run
     from ..scenario import Scenario
 
 __all__ = [

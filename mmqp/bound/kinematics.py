@@ -27,7 +27,7 @@ from ..errors import RobotModelError
 from .casadi_import import require_casadi
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
 
 __all__ = ["SymbolicKinematics", "symbolic_kinematics"]
 

@@ -41,8 +41,8 @@ from .casadi_import import require_casadi
 from .kinematics import SymbolicKinematics, symbolic_kinematics
 
 if TYPE_CHECKING:
-    from ..energy import EnergyModel
-    from ..robot import Robot
+    from ..energy.meter import EnergyModel
+    from ..robot.robot import Robot
 
 __all__ = ["NLP_COULOMB_SMOOTHING", "POWER_SMOOTHING", "ReducedModel"]
 

@@ -37,7 +37,7 @@ import numpy as np
 from .casadi_import import require_casadi
 
 if TYPE_CHECKING:
-    from ..path import Path
+    from ..path.path import Path
     from .model import ReducedModel
 
 __all__ = [

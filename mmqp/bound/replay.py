@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ..errors import ParameterError
-from ..tracking import PLANTS
+from ..plant.tracking import PLANTS
 
 if TYPE_CHECKING:
-    from ..robot import Robot
-    from ..run import Run
+    from ..results.run import Run
+    from ..robot.robot import Robot
     from ..scenario import Scenario
 
 __all__ = ["MODEL_TOLERANCE", "Replay", "replay_bound"]

@@ -1,7 +1,7 @@
 """The bound's motion as a Run: sampled every T0, metered by the energy meter itself.
 
-The Run has every column of :data:`mmqp.columns.COLUMNS` (the commanded, reference and
-measured velocities are the bound's own v), so ``mmqp.io`` saves and loads it, ``mmqp
+The Run has every column of :data:`mmqp.results.columns.COLUMNS` (the commanded, reference and
+measured velocities are the bound's own v), so ``mmqp.results.io`` saves and loads it, ``mmqp
 view`` shows and overlays it, and its energy summary has the structure of every metered
 Run (bus energy and the other scopes). The motion between nodes is the program's own:
 a held acceleration, the arm joints and the heading integrated exactly, the base
@@ -16,12 +16,12 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from ..energy import EnergyMeter
+from ..energy.meter import EnergyMeter
 from ..resolve.base import Status
-from ..run import Run, summarize
+from ..results.run import Run, summarize
 
 if TYPE_CHECKING:
-    from ..path import Path
+    from ..path.path import Path
     from .model import ReducedModel
     from .problem import Trajectory
 

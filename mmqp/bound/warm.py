@@ -10,8 +10,8 @@ import numpy as np
 from .problem import Trajectory
 
 if TYPE_CHECKING:
-    from ..robot import Robot
-    from ..run import Run
+    from ..results.run import Run
+    from ..robot.robot import Robot
     from ..scenario import Scenario
 
 __all__ = ["WARM_PLANT", "warm_run", "warm_trajectory"]

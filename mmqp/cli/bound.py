@@ -12,7 +12,7 @@ from ._shared import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, _De
 from ._shared import add_option as add_scenario_option
 
 if TYPE_CHECKING:
-    from ..run import Run
+    from ..results.run import Run
 
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
@@ -84,7 +84,7 @@ def _settings(args: argparse.Namespace, overrides: dict[str, Any]) -> Any:
     """The scenario and bound settings the flags give (bad values: exit 2)."""
     from ..bound.problem import BoundSettings
     from ..checks import check_number
-    from ..presets import load_path
+    from ..path.presets import load_path
     from ..scenario import Scenario
 
     scenario = Scenario(path=args.path, **overrides)
@@ -131,8 +131,8 @@ def _report(run: Run) -> str:
 def _cmd_bound(args: argparse.Namespace) -> int:
     from ..bound import BoundSolveError, compute_bound, require_casadi
     from ..bound.compute import INFEASIBLE_STATUSES
-    from ..io import save_run
-    from ..outputs import check_output_folder
+    from ..files.outputs import check_output_folder
+    from ..results.io import save_run
 
     require_casadi()  # the install hint before any work (exit 2)
     out = args.out or FilePath("runs") / time.strftime(f"bound-{FilePath(args.path).stem}-%H%M%S")
@@ -163,7 +163,7 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     print(_report(result.run))
     if args.replay:
         from ..bound import replay_bound
-        from ..robot_file import open_robot
+        from ..robot.file import open_robot
 
         replay = replay_bound(result.run, scenario, open_robot(scenario.robot))
         print(

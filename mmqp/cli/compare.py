@@ -180,7 +180,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         write_compare,
     )
     from ..experiments.compare_drawing import FigureDrawer
-    from ..outputs import check_results_folder
+    from ..files.outputs import check_results_folder
 
     fields = load_scenario_fields(args.config) if args.config is not None else {}
     overrides = scenario_overrides(args)  # --robot and --distance, if typed
@@ -283,9 +283,9 @@ def _uncertainty_samples(args: argparse.Namespace) -> int | None:
 
 def _uncertainty_table(robot: str) -> Any:
     """The robot's actuator table, whose [estimated] entries are the factors."""
-    from ..actuators import load_actuator_table
+    from ..actuators.table import load_actuator_table
     from ..errors import ConfigError
-    from ..robot import robot_spec
+    from ..robot.robot import robot_spec
 
     spec = robot_spec(robot)
     if spec.actuator_table is None:

@@ -119,15 +119,15 @@ def _validation(
 ) -> str:
     """Write validation.json; return the fit/validation table and Table 1's saving per scope."""
     from ..experiments.paper_validation import format_validation, table1_signs, validation_rows
-    from ..io import write_json
+    from ..results.io import write_json
 
     rows = validation_rows(passes["default"], passes.get("paper-fit")) if args.validation else ()
     signs = table1_signs(passes[main_set])
     intervals, stats = None, {}
     if args.uncertainty:
-        from ..actuators import load_actuator_table
+        from ..actuators.table import load_actuator_table
         from ..experiments.paper_uncertainty import table1_uncertainty
-        from ..robot import robot_spec
+        from ..robot.robot import robot_spec
 
         table = load_actuator_table(robot_spec("paper").actuator_table)
         found = table1_uncertainty(
@@ -154,6 +154,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
+    from ..actuators.param_sets import DEFAULT_SET, PAPER_FIT_SET, check_parameter_set
     from ..experiments import (
         QUICK_SCALE,
         RunProgress,
@@ -162,8 +163,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         run_paper,
         write_paper,
     )
-    from ..outputs import check_results_folder
-    from ..param_sets import DEFAULT_SET, PAPER_FIT_SET, check_parameter_set
+    from ..files.outputs import check_results_folder
 
     scale = QUICK_SCALE if args.quick else 1.0
     main_set = check_parameter_set(args.params)

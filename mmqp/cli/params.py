@@ -47,10 +47,10 @@ def _add_params_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser])
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
-    from ..actuators import load_actuator_table
-    from ..param_sets import check_parameter_set, parameter_table
-    from ..params import format_parameters, parameter_rows, parameters_document
-    from ..robot import robot_spec
+    from ..actuators.constants import format_parameters, parameter_rows, parameters_document
+    from ..actuators.param_sets import check_parameter_set, parameter_table
+    from ..actuators.table import load_actuator_table
+    from ..robot.robot import robot_spec
 
     if args.table is not None:
         origin = str(args.table)

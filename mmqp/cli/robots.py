@@ -33,7 +33,7 @@ def add_robots_parser(sub: Any) -> None:
 def _cmd_robots(args: argparse.Namespace) -> int:
     if args.check is not None:
         return _check(args.check)
-    from ..robot import ROBOTS, load_robot
+    from ..robot.robot import ROBOTS, load_robot
 
     for entry in ROBOTS.entries():  # the shipped robots, then those of plugins
         robot = load_robot(entry.name)
@@ -50,7 +50,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _check(path: str) -> int:
-    from ..robot_report import check_robot_file
+    from ..robot.report import check_robot_file
 
     result = check_robot_file(path)
     if isinstance(result, list):

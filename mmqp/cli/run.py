@@ -20,7 +20,7 @@ from ._shared import (
 )
 
 if TYPE_CHECKING:
-    from ..run import Run
+    from ..results.run import Run
 
 __all__ = ["RUN_DESCRIPTION", "format_summary"]
 
@@ -131,7 +131,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     from ..build import build
     from ..config import compose_scenario
-    from ..outputs import check_output_folder
+    from ..files.outputs import check_output_folder
     from ..sim import simulate
 
     out = args.out or FilePath("runs") / time.strftime("run-%Y%m%d-%H%M%S")
@@ -166,7 +166,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         bar.close()
     where = _save(run, out)
     if args.plots and where == out:
-        from ..plots import plot_errors, plot_top_view, plot_velocities
+        from ..results.plots import plot_errors, plot_top_view, plot_velocities
 
         label = f"{scenario.resolver} ({scenario.weights}), {scenario.speed_law} law"
         plot_top_view([(label, run)], out / "top_view.png")
@@ -207,8 +207,8 @@ def _exit_code(run: Run, moved: bool) -> int:
 def _save(run: Run, out: FilePath) -> FilePath:
     """Save ``run`` in ``out``; if that fails, in a fallback folder, and say so."""
     from ..errors import RunFileError
-    from ..io import save_run
-    from ..outputs import fallback_folder
+    from ..files.outputs import fallback_folder
+    from ..results.io import save_run
 
     try:
         save_run(run, out)
@@ -225,7 +225,7 @@ def _save(run: Run, out: FilePath) -> FilePath:
 
 
 def _cmd_presets(args: argparse.Namespace) -> int:
-    from ..presets import PRESET_DOCS, PRESET_NAMES, preset
+    from ..path.presets import PRESET_DOCS, PRESET_NAMES, preset
 
     for name in PRESET_NAMES:
         path = preset(name)

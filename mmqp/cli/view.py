@@ -63,7 +63,7 @@ def _add_view_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from ..outputs import check_output_file
+    from ..files.outputs import check_output_file
 
     if args.html is not None:
         check_output_file(args.html, "--html")  # before any work (exit 2)
@@ -74,7 +74,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
             f"mmqp view needs the viewer package viz and meshcat ({exc}); "
             "install them with `pip install mmqp[viz]`"
         ) from exc
-    from ..io import load_run
+    from ..results.io import load_run
 
     runs = [load_run(path) for path in (args.run, args.run2) if path is not None]
     labels = viz.default_labels(runs)
@@ -103,7 +103,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 def _write_html(viz: Any, scene: Any, path: FilePath) -> FilePath:
     """Write the page at ``path``; if that fails, under the temporary folder, and say so."""
-    from ..outputs import fallback_folder
+    from ..files.outputs import fallback_folder
 
     try:
         return viz.write_html(scene, path)

@@ -38,7 +38,7 @@ can write: a shared file system); :func:`write_compare` writes, into ``<out>``:
   the platform's line of each variant (``platform``), bus power over time (``power``)
   and tracking error along the path (``error``), drawn while the other paths run
   (:mod:`~mmqp.experiments.compare_drawing`);
-* ``report.html``: all of it in one self-contained file (:mod:`mmqp.report_html`).
+* ``report.html``: all of it in one self-contained file (:mod:`mmqp.results.report_html`).
 
 Each row's **savings** (E_base − E)/E_base, positive when the row uses less energy, in
 every meter scope (``bus`` the headline): against the path's **paper-law** cell (pinv +
@@ -60,7 +60,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 
-from ..plots import figure_png, pyplot
+from ..results.plots import figure_png, pyplot
 from ..scenario import Scenario
 from .compare_bounds import Bound, load_bounds
 from .compare_drawing import FigureDrawer

@@ -1,6 +1,6 @@
 """The lower bounds of ``mmqp compare --bounds DIR``: bound Runs, read and matched to paths.
 
-A **bound Run** is a Run folder saved by ``mmqp bound`` (read with :func:`mmqp.io.load_run`)
+A **bound Run** is a Run folder saved by ``mmqp bound`` (read with :func:`mmqp.results.io.load_run`)
 that carries, in its provenance (the Run's ``meta``), its summary or its scenario, the
 fields :data:`BOUND_FIELDS`: ``kind = "bound"``, the ``path`` name, the ``distance``
 it covers [m] and the ``v_max`` cap [m/s]; its energy summary has the structure of any
@@ -25,10 +25,10 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from ..checks import reject
+from ..energy.scopes import SCOPES
 from ..errors import ConfigError
-from ..io import load_run
-from ..run import Run
-from ..scopes import SCOPES
+from ..results.io import load_run
+from ..results.run import Run
 from .compare_plan import path_name
 
 __all__ = [

@@ -27,9 +27,9 @@ from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
-from ..io import load_run
-from ..plots import GRID_ALPHA, figure_png, pyplot
-from ..run import Run
+from ..results.io import load_run
+from ..results.plots import GRID_ALPHA, figure_png, pyplot
+from ..results.run import Run
 from .compare_bounds import Bound, match_bound
 from .compare_figures import (
     COLORS,

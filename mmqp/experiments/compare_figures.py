@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 
 from ..checks import check_choice
+from ..energy.scopes import BUS
 from ..errors import ConfigError
-from ..plots import GRID_ALPHA, figure_png, label_panel, pyplot
-from ..run import Run
-from ..scopes import BUS
+from ..results.plots import GRID_ALPHA, figure_png, label_panel, pyplot
+from ..results.run import Run
 from .compare_run import CompareResult, CompareRow
 
 __all__ = [

@@ -12,7 +12,7 @@
   the platform's line of each variant (``platform``), bus power over time (``power``)
   and tracking error along the path (``error``), drawn while the other paths run
   (:mod:`~mmqp.experiments.compare_drawing`);
-* ``report.html``: all of it in one self-contained file (:mod:`mmqp.report_html`).
+* ``report.html``: all of it in one self-contained file (:mod:`mmqp.results.report_html`).
 """
 
 from __future__ import annotations
@@ -23,10 +23,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
-from ..io import atomic_write, write_json
-from ..report_html import Figure, Section, Table, write_report
+from ..energy.scopes import BUS, HEADLINE_SCOPE, SCOPES, scope_label
+from ..results.io import atomic_write, write_json
+from ..results.report_html import Figure, Section, Table, write_report
 from ..scenario import Scenario
-from ..scopes import BUS, HEADLINE_SCOPE, SCOPES, scope_label
 from .compare_drawing import PNG, draw_all
 from .compare_plan import variant
 from .compare_run import CompareResult, CompareRow

@@ -186,7 +186,7 @@ def _choose(kind: str, names: Sequence[str], accepted: Sequence[str] | None) -> 
 
 def _check_distance(paths: Sequence[str], distance: float) -> None:
     """Refuse a distance longer than an open path (less its margin)."""
-    from ..presets import load_path
+    from ..path.presets import load_path
 
     for path in paths:
         loaded = load_path(path)
@@ -224,7 +224,7 @@ def compare_plan(
     Raises:
         ConfigError: An unknown name, or an open path shorter than the distance.
     """
-    from ..speed import SPEED_LAWS as SPEED_LAW_REGISTRY
+    from ..speed.laws import SPEED_LAWS as SPEED_LAW_REGISTRY
 
     base = base if base is not None else Scenario()
     paths = _choose("path", paths if paths is not None else (QUICK_PATHS if quick else PATHS), None)

@@ -6,8 +6,8 @@ a Dask cluster), each worker saving its Run in ``<out>/runs/<cell id>/``, and
 returns a :class:`CompareResult`: one :class:`CompareRow` per cell with its
 **saving** (E_ref − E)/E_ref against the reference cell (``pinv``) of the same
 path and speed law, the versions, the machine and remarks on the pinv/QP agreement.
-The saving is computed in every meter scope (:mod:`mmqp.scopes`); ``saving`` is the
-headline scope's (:data:`mmqp.scopes.HEADLINE_SCOPE`).
+The saving is computed in every meter scope (:mod:`mmqp.energy.scopes`); ``saving`` is the
+headline scope's (:data:`mmqp.energy.scopes.HEADLINE_SCOPE`).
 
 :func:`annotate` adds who saves energy (:mod:`~mmqp.experiments.compare_savings`): each
 row's saving against its path's paper-law cell and best constant-speed pinv cell, the
@@ -25,10 +25,10 @@ from pathlib import Path as FilePath
 from types import MappingProxyType
 from typing import Any
 
+from ..energy.scopes import BUS, HEADLINE_SCOPE, SCOPES
 from ..errors import ConfigError
-from ..provenance import machine, versions
+from ..files.provenance import machine, versions
 from ..scenario import Scenario
-from ..scopes import BUS, HEADLINE_SCOPE, SCOPES
 from .compare_bounds import Bound, bound_ratios, match_bound
 from .compare_plan import REFERENCE_VARIANT, CompareCell
 from .compare_savings import (
@@ -67,11 +67,11 @@ class CompareRow:
         summary: The Run's summary (``RunSummary.to_dict()``), or None.
         metrics: :func:`mmqp.experiments.sweep.metrics_of` of the summary (empty if None).
         saving: (E_ref − E)/E_ref against the reference cell of the same path and law,
-            in the headline scope (:data:`mmqp.scopes.HEADLINE_SCOPE`), or None (no
+            in the headline scope (:data:`mmqp.energy.scopes.HEADLINE_SCOPE`), or None (no
             energy, or no reference).
         run_dir: Folder of the saved Run, or None.
         wall_time: Wall time of the cell on its worker [s].
-        savings: Scope of :data:`mmqp.scopes.SCOPES` → the same saving in that scope
+        savings: Scope of :data:`mmqp.energy.scopes.SCOPES` → the same saving in that scope
             (None where ``saving`` is None).
         vs_paper: Scope → (E_paper − E)/E_paper against the path's paper-law cell
             (None where unknown; empty before :func:`annotate`).
@@ -165,8 +165,8 @@ def savings_of(rows: Sequence[CompareRow]) -> list[CompareRow]:
 
 def drive_actuators(robot: str) -> frozenset[str]:
     """Return the names of the robot's actuators with a drive role (none without a table)."""
-    from ..actuators import DRIVE_ROLES, load_actuator_table
-    from ..robot import robot_spec
+    from ..actuators.table import DRIVE_ROLES, load_actuator_table
+    from ..robot.robot import robot_spec
 
     spec = robot_spec(robot)
     if spec.actuator_table is None:

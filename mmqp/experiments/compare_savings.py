@@ -12,7 +12,7 @@ Two **baselines** per path of the matrix (:func:`baselines_of`):
     lowest bus energy (with one constant law in the matrix, that law's pinv cell).
 
 A cell's saving against a baseline is (E_base − E)/E_base in every meter scope
-(:mod:`mmqp.scopes`; ``bus`` is the headline): positive when the cell uses less.
+(:mod:`mmqp.energy.scopes`; ``bus`` is the headline): positive when the cell uses less.
 
 **Fairness** (:func:`fairness_flags`, the paper's own rule of its experiment 2: equal
 error): a cell whose RMS tracking error is more than :data:`FAIR_RMS_RATIO` times the
@@ -32,7 +32,7 @@ from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import Any, NamedTuple
 
-from ..scopes import BUS, SCOPES
+from ..energy.scopes import BUS, SCOPES
 from .compare_plan import CONSTANT_SPEED_LAWS, PAPER_LAW, REFERENCE_VARIANT
 
 __all__ = [

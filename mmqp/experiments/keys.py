@@ -57,7 +57,7 @@ def cell_key(scenario: Scenario | Mapping[str, Any]) -> str:
 
 
 def _is_file(path: str) -> bool:
-    from ..presets import PRESET_NAMES
+    from ..path.presets import PRESET_NAMES
 
     return path not in PRESET_NAMES and os.path.isfile(path)
 

@@ -49,7 +49,7 @@ from typing import Any
 
 from ..checks import check_number, reject
 from ..errors import ConfigError
-from ..run import Run
+from ..results.run import Run
 from ..scenario import Scenario
 from .paper_data import (
     EXPERIMENT2_DISTANCE,
@@ -244,7 +244,7 @@ def paper_plan(
     Args:
         experiments: Experiment numbers, any of 1, 2, 3.
         scale: Every distance is multiplied by this, in (0, 1] (1: the paper's).
-        params: Parameter set of every run (:mod:`mmqp.param_sets`).
+        params: Parameter set of every run (:mod:`mmqp.actuators.param_sets`).
 
     Raises:
         ConfigError: An unknown experiment or a scale outside (0, 1].
@@ -425,7 +425,7 @@ def run_paper(
         experiments: Experiment numbers, any of 1, 2, 3.
         scale: Every distance × this, in (0, 1] (:data:`QUICK_SCALE` for a quick look).
         progress: Called now and then with a :class:`RunProgress` (e.g. for a bar).
-        params: Parameter set of every run (:mod:`mmqp.param_sets`).
+        params: Parameter set of every run (:mod:`mmqp.actuators.param_sets`).
 
     Raises:
         ConfigError: An unknown experiment or a bad scale.

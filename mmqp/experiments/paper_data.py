@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
-from ..energy import PAPER_BUS_VOLTAGE, charge_to_energy
+from ..energy.meter import PAPER_BUS_VOLTAGE, charge_to_energy
 
 __all__ = [
     "EXPERIMENT2_DISTANCE",

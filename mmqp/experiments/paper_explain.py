@@ -14,8 +14,8 @@ from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
-from ..energy import ENERGY_TERMS
-from ..run import Run
+from ..energy.meter import ENERGY_TERMS
+from ..results.run import Run
 from .paper import TIME_TERMS, ExperimentResult, PaperResults, term_differences
 from .paper_rows import metered_energy
 from .tabular import markdown_table

@@ -4,7 +4,7 @@ The fit is open and reproducible (``python tools/fit_paper.py`` writes
 ``urdf/paper_fit.toml``); nothing else in mmqp is tuned to the paper.
 
 * **Targets**: Table 1's mean power as the paper measured it, through the servos'
-  present-current readings (scope ``servo-readings``, :mod:`mmqp.scopes`): 75.777 W
+  present-current readings (scope ``servo-readings``, :mod:`mmqp.energy.scopes`): 75.777 W
   without ROC and 40.571 W with ROC (the printed 2.613 A and 1.399 A at 29 V are the
   same two numbers, so they add no information).
 * **Free constants**: the independent ``[estimated]`` factors
@@ -35,9 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from ..actuators import ActuatorTable
-from ..io import atomic_write
-from ..scopes import SERVO_READINGS
+from ..actuators.table import ActuatorTable
+from ..energy.scopes import SERVO_READINGS
+from ..results.io import atomic_write
 from .paper import paper_plan
 from .paper_data import PAPER_TABLE1, TABLE1_DISTANCE
 from .runner import Task, run_cells

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 
 from ..checks import reject
+from ..energy.scopes import BUS, MOTION, SERVO_READINGS, SERVOS, scope_energy
 from ..errors import ConfigError
-from ..run import Run
-from ..scopes import BUS, MOTION, SERVO_READINGS, SERVOS, scope_energy
+from ..results.run import Run
 from .paper_data import (
     IMPLIED_BUDGET,
     LOW_MANIPULABILITY,

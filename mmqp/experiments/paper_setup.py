@@ -25,8 +25,8 @@ import numpy as np
 
 from ..checks import check_choice, check_number
 from ..errors import ConfigError
-from ..path import Path
-from ..presets import load_path
+from ..path.path import Path
+from ..path.presets import load_path
 from .paper_data import (
     PAPER_TABLE1,
     PAPER_TABLE2,

@@ -14,10 +14,10 @@ from pathlib import Path as FilePath
 
 import numpy as np
 
-from ..actuators import ActuatorTable
+from ..actuators.table import ActuatorTable
 from ..checks import reject
+from ..energy.scopes import SCOPES
 from ..errors import ConfigError
-from ..scopes import SCOPES
 from .paper import paper_plan
 from .runner import Task, run_cells
 from .uncertainty import (

@@ -1,7 +1,7 @@
 """Fit and validation: the paper's figures beside mmqp's, under ``default`` and ``paper-fit``.
 
 Each figure the paper printed is set beside mmqp's figure **in the scope that measures
-the same thing**, servo-readings (:mod:`mmqp.scopes`: the paper read the servos'
+the same thing**, servo-readings (:mod:`mmqp.energy.scopes`: the paper read the servos'
 present-current registers), under the table's own constants (``default``) and under the
 ``paper-fit`` set (:mod:`mmqp.experiments.paper_fit`), with the relative error
 (mmqp − paper)/paper of each. Table 1's two powers are what ``paper-fit`` was fitted to
@@ -15,7 +15,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from ..scopes import SCOPES
+from ..energy.scopes import SCOPES
 from .paper import PaperResults
 from .paper_rows import SCOPE_SAVINGS
 from .tabular import text_table

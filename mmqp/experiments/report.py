@@ -4,7 +4,7 @@
 one folder::
 
     table1.csv  table1.json  experiment2.csv  experiment2.json  table2.csv  table2.json
-    runs/<table>/<configuration>/   run.npz, summary.json, run.csv (mmqp.io.save_run)
+    runs/<table>/<configuration>/   run.npz, summary.json, run.csv (mmqp.results.io.save_run)
     figures/<table>_<kind>.png      errors, velocities, currents, power, top view
     report.md                       the tables beside the paper's, figures, explanation
 
@@ -13,7 +13,7 @@ or ``paper`` (as printed; derived values are listed in the JSON's
 ``paper_derived``), with the table's quantities as columns, then the run id, its
 status and its scenario as JSON text. Each JSON holds the same rows with the full
 scenario of every row, the notes, the energy breakdowns and the package versions.
-Every file is written atomically (:func:`mmqp.io.atomic_write`).
+Every file is written atomically (:func:`mmqp.results.io.atomic_write`).
 
 :func:`format_table` renders one experiment as aligned text for a terminal, our
 value beside the paper's for every configuration. The explanation of the energy
@@ -31,7 +31,7 @@ from pathlib import Path as FilePath
 from types import MappingProxyType
 from typing import Any
 
-from ..io import atomic_write, save_run, write_json
+from ..results.io import atomic_write, save_run, write_json
 from .paper import QUICK_SCALE, ExperimentResult, PaperResults
 from .paper_explain import PHYSICS, currents_note, explain, standby_power, verdicts
 from .paper_rows import metered_energy
@@ -251,7 +251,13 @@ def _json_document(result: ExperimentResult, results: PaperResults) -> dict[str,
 
 
 def _figures(result: ExperimentResult, folder: FilePath) -> list[FilePath]:
-    from ..plots import plot_currents, plot_errors, plot_power, plot_top_view, plot_velocities
+    from ..results.plots import (
+        plot_currents,
+        plot_errors,
+        plot_power,
+        plot_top_view,
+        plot_velocities,
+    )
 
     labelled = [(row["configuration"], result.runs[row["run"]]) for row in result.rows]
     names = labelled[0][1].meta["actuators"]

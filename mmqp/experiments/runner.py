@@ -43,13 +43,13 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 from ..checks import check_integer, one_of, reject
 from ..errors import ConfigError, MmqpError, SimulationError
-from ..provenance import versions
+from ..files.provenance import versions
 from ..scenario import Scenario
 from .keys import cell_key
 from .lifeline import watch_parent
 
 if TYPE_CHECKING:
-    from ..run import Run
+    from ..results.run import Run
 
 __all__ = [
     "DASK_CONNECT_TIMEOUT",
@@ -201,7 +201,7 @@ def _cell(
     progress: Callable[[float], None] | None = None,
 ) -> tuple[dict[str, Any], Run | None, MmqpError | None]:
     """Run one cell; return its row, its Run (or None) and its mmqp error (or None)."""
-    from ..io import save_run
+    from ..results.io import save_run
 
     start = time.perf_counter()
     data = _plain(scenario)
@@ -245,7 +245,7 @@ def run_cell(
 
     Args:
         scenario: The scenario as a dict (``Scenario.to_dict()``) or a Scenario.
-        run_dir: Folder to save the Run in (``mmqp.io.save_run``), or None.
+        run_dir: Folder to save the Run in (``mmqp.results.io.save_run``), or None.
         progress: Called now and then with the progress along the path [m].
 
     Returns:

@@ -52,7 +52,7 @@ from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
 
-from ..provenance import versions
+from ..files.provenance import versions
 from .keys import KEY_VERSION, canonical_json, cell_key
 from .runner import (
     ENERGY_METRICS,

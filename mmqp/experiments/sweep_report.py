@@ -18,10 +18,10 @@ from pathlib import Path as FilePath
 from types import MappingProxyType
 from typing import Any
 
-from ..io import atomic_write
-from ..plots import figure_png, label_panel, pyplot
-from ..provenance import versions
-from ..report_html import Figure, Section, Table, write_report
+from ..files.provenance import versions
+from ..results.io import atomic_write
+from ..results.plots import figure_png, label_panel, pyplot
+from ..results.report_html import Figure, Section, Table, write_report
 from .runner import METRIC_KEYS
 from .sweep_spec import short_value
 from .sweep_table import ResultsTable

@@ -327,7 +327,7 @@ def _confined(name: str) -> bool:
 
 def check_path_file(value: Any, where: str) -> Any:
     """Refuse a path that is neither a preset name nor an existing file (up front)."""
-    from ..presets import PRESET_NAMES
+    from ..path.presets import PRESET_NAMES
 
     if isinstance(value, str) and value not in PRESET_NAMES and not os.path.isfile(value):
         raise reject(

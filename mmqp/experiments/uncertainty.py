@@ -1,15 +1,15 @@
 """Uncertainty of every saving over the estimated constants' ranges.
 
-The **factors** are the actuator table's ``[estimated]`` entries (:mod:`mmqp.estimates`):
+The **factors** are the actuator table's ``[estimated]`` entries (:mod:`mmqp.actuators.estimates`):
 one per entry, so ``actuators.*.rotor_inertia`` is one uncertainty about the motor class
 that moves every servo's constant by the same share of its own range. Each factor's
 position u ∈ [0, 1] in its range is drawn by a seeded Latin hypercube
 (:class:`scipy.stats.qmc.LatinHypercube`); sample i is written as a parameter set of
-absolute values (:mod:`mmqp.param_sets`: ``samples/s<i>.toml``) and the whole matrix is
+absolute values (:mod:`mmqp.actuators.param_sets`: ``samples/s<i>.toml``) and the whole matrix is
 re-run with it on the cell engine (:func:`mmqp.experiments.runner.run_cells`: local
 processes, or a Dask cluster). The samples replace the base scenario's parameter set.
 
-For every cell and meter scope (:mod:`mmqp.scopes`) the saving against the reference
+For every cell and meter scope (:mod:`mmqp.energy.scopes`) the saving against the reference
 cell of the same sample gives N values; :func:`saving_statistics` reports their median,
 5 % and 95 % percentiles (linear interpolation, :func:`numpy.percentile`), the share of
 samples whose saving has the sign of the **nominal** saving (the matrix at the table's
@@ -31,11 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from ..actuators import ActuatorTable
+from ..actuators.table import ActuatorTable
 from ..checks import reject
+from ..energy.scopes import HEADLINE_SCOPE, SCOPES
 from ..errors import ConfigError
-from ..io import atomic_write
-from ..scopes import HEADLINE_SCOPE, SCOPES
+from ..results.io import atomic_write
 from .compare_plan import REFERENCE_VARIANT, CompareCell
 from .compare_run import CompareRow, row_of, savings_of
 from .compare_savings import baselines_of, relative_savings

@@ -14,10 +14,10 @@ from pathlib import Path as FilePath
 
 import numpy as np
 
-from ..io import atomic_write, write_json
-from ..plots import GRID_ALPHA, figure_png, pyplot
-from ..report_html import Figure, Section, Table
-from ..scopes import HEADLINE_SCOPE, SCOPES
+from ..energy.scopes import HEADLINE_SCOPE, SCOPES
+from ..results.io import atomic_write, write_json
+from ..results.plots import GRID_ALPHA, figure_png, pyplot
+from ..results.report_html import Figure, Section, Table
 from .tabular import text_table
 from .uncertainty import UncertaintyResult, spearman, uncertainty_document
 

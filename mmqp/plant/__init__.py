@@ -2,19 +2,18 @@
 
 The package's modules, each one idea:
 
-* :mod:`mmqp.plant.options` — :class:`PlantOptions`, :data:`GROUND_MODELS` and the
-  defaults (numpy only: no Pinocchio);
-* :mod:`mmqp.plant.drive` — the motor map A, the chain, the motors' constants and the
-  velocity loops' gains;
-* :mod:`mmqp.plant.ground` — wheel loads, rolling resistance and the lateral friction
-  moment of the ground models;
-* :mod:`mmqp.plant.stepping` — the internal steps of one segment (the loops and the
-  semi-implicit integrator);
-* :mod:`mmqp.plant.plant` — :class:`Plant` (the equations of motion) and
-  :class:`PlantStep`.
+* ``tracking`` — how the robot follows v_c for one period: the plants of :data:`PLANTS`;
+* ``options`` — :class:`PlantOptions`, the ground models and the defaults (no Pinocchio);
+* ``plant`` — :class:`Plant` (the equations of motion) and :class:`PlantStep`;
+* ``drive`` — the motor map A, the chain, the motors' constants, the loops' gains;
+* ``ground`` — wheel loads, rolling resistance, the lateral friction moment;
+* ``stepping`` — the internal steps of one segment: the loops, the integrator;
+* ``assembly`` — compiled array work around the internal steps;
+* ``kernel`` — the compiled internal-step loops;
+* ``compensation`` — eq. (24)'s dynamic compensation: v_c to the loops' reference v_ref.
 
-The names below are loaded lazily (PEP 562): ``from mmqp.plant import GROUND_MODELS``
-imports :mod:`mmqp.plant.options` only, ``from mmqp.plant import Plant`` the dynamics.
+The names below are loaded lazily (PEP 562): ``from mmqp.plant import PLANTS``
+imports :mod:`mmqp.plant.tracking` and what it needs, nothing else.
 """
 
 from __future__ import annotations
@@ -23,15 +22,23 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from .compensation import Compensator, InputModel
     from .drive import default_track_factor, motor_map
     from .options import DEFAULT_DT, FRICTION_SPEED, GROUND_MODELS, INTEGRAL_TIME, PlantOptions
     from .plant import Plant, PlantStep
+    from .tracking import PLANTS, Advance, DynamicTracking, PerfectTracking
 
 __all__ = [
     "DEFAULT_DT",
     "FRICTION_SPEED",
     "GROUND_MODELS",
     "INTEGRAL_TIME",
+    "PLANTS",
+    "Advance",
+    "Compensator",
+    "DynamicTracking",
+    "InputModel",
+    "PerfectTracking",
     "Plant",
     "PlantOptions",
     "PlantStep",
@@ -45,6 +52,12 @@ _SOURCES = {
     "FRICTION_SPEED": "options",
     "GROUND_MODELS": "options",
     "INTEGRAL_TIME": "options",
+    "PLANTS": "tracking",
+    "Advance": "tracking",
+    "Compensator": "compensation",
+    "DynamicTracking": "tracking",
+    "InputModel": "compensation",
+    "PerfectTracking": "tracking",
     "Plant": "plant",
     "PlantOptions": "options",
     "PlantStep": "plant",

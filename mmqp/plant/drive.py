@@ -31,13 +31,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..actuators import DRIVE_ROLES, ROLE_ARM, ROLE_DRIVE_LEFT, ROLE_DRIVE_RIGHT, ActuatorTable
+from ..actuators.table import (
+    DRIVE_ROLES,
+    ROLE_ARM,
+    ROLE_DRIVE_LEFT,
+    ROLE_DRIVE_RIGHT,
+    ActuatorTable,
+)
 from ..checks import check_number, reject
 from ..errors import ParameterError
 from .options import PlantOptions
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
 
 __all__ = [
     "YAW",

@@ -69,7 +69,7 @@ import numpy as np
 from .drive import YAW, Drive
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
 
 __all__ = [
     "WHEELS",

@@ -31,7 +31,7 @@ __all__ = [
 DEFAULT_DT = 1e-3
 
 #: Smoothing speed ω_ε of the Coulomb friction τ_c tanh(ω/ω_ε) [rad/s]; the same as
-#: :data:`mmqp.energy.DEFAULT_SMOOTHING_SPEED`, so the meter recovers τ_m exactly.
+#: :data:`mmqp.energy.meter.DEFAULT_SMOOTHING_SPEED`, so the meter recovers τ_m exactly.
 FRICTION_SPEED = 0.01
 
 #: Ground models :class:`PlantOptions` accepts (see :mod:`mmqp.plant.ground`).

@@ -61,7 +61,7 @@ and per period one for the records (:mod:`mmqp.plant.kernel`,
 than it did as NumPy code (0.45 ms, 9 µs a step; docs/benchmarks.md has the figures).
 
 The velocity-input model of eq. (2), ``M v̇ + C v + g = v_ref``, follows from (P1)
-and the loops; see :class:`mmqp.dynamic.InputModel`.
+and the loops; see :class:`mmqp.plant.compensation.InputModel`.
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ..actuators import ActuatorTable, load_actuator_table
+from ..actuators.table import ActuatorTable, load_actuator_table
 from ..checks import check_number, reject
 from ..errors import SimulationError
 from .assembly import GROUND_MODEL_CODES, ground_power, period_records, segment_matrix
@@ -98,7 +98,7 @@ from .stepping import (
 )
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
 
 __all__ = ["Plant", "PlantStep"]
 

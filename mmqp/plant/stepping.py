@@ -29,7 +29,7 @@ from .ground import _SERIES_BELOW, GroundForces, _combined_constants, yaw_smooth
 from .kernel import steps_clipped, steps_unclipped
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
 
 __all__ = [
     "Segment",

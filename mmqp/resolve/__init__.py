@@ -21,7 +21,7 @@ from ..registry import Registry
 from .base import DEFAULT_BACKEND, FALLBACKS, Bounds, Resolution, Resolver, Status
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
     from ..scenario import Scenario
 
 __all__ = [

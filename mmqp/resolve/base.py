@@ -18,11 +18,11 @@ import numpy as np
 from ..errors import MmqpError, ParameterError
 
 if TYPE_CHECKING:
-    from ..limits import Limits
-    from ..path import Path, PathSample
-    from ..robot import Robot
-    from ..secondary import Secondary
-    from ..speed import SpeedLaw
+    from ..limits.families import Limits
+    from ..path.path import Path, PathSample
+    from ..robot.robot import Robot
+    from ..secondary.objectives import Secondary
+    from ..speed.laws import SpeedLaw
 
 __all__ = [
     "DEFAULT_BACKEND",
@@ -165,7 +165,7 @@ class Resolution(NamedTuple):
 class ControllerContext(Protocol):
     """What the controller that uses a resolver tells it once (:meth:`Resolver.bind`).
 
-    :class:`~mmqp.kinematic.KinematicController` is one: a resolver that plans
+    :class:`~mmqp.controller.KinematicController` is one: a resolver that plans
     ahead (``mpc``) reads the path, the speed law, the secondary objective, the
     gains and the period from it.
 

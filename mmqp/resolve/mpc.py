@@ -77,10 +77,10 @@ from .mpc_qp import INFINITY, HorizonQP, TaskRows
 from .pseudoinverse import PseudoInverse
 
 if TYPE_CHECKING:
-    from ..path import Path, PathSample
-    from ..robot import Robot
+    from ..path.path import Path, PathSample
+    from ..robot.robot import Robot
     from ..scenario import Scenario
-    from ..speed import SpeedLaw
+    from ..speed.laws import SpeedLaw
     from .base import ControllerContext
 
 __all__ = [
@@ -433,7 +433,7 @@ def progress_terms(scenario: Scenario, robot: Robot) -> tuple[float, float]:
     p0/v_ref and its quadratic loss c2·v_ref (the speed-linear loss c1 is paid
     per metre whenever it is driven, so it does not price the timing).
     """
-    from ..speed_energy_prior import prior_model
+    from ..speed.energy.prior import prior_model
 
     source = (
         scenario if scenario.online_prior == "table" else scenario.replace(online_prior="ident")
@@ -457,7 +457,7 @@ def from_scenario(scenario: Scenario, robot: Robot) -> RecedingHorizon:
         ConfigError: ``mpc_speed`` chooses the timing and the robot has no power
             model (no actuator table, nothing identified).
     """
-    from ..weights import scenario_weights
+    from .weights import scenario_weights
 
     step_lengths(scenario.mpc_horizon, scenario.mpc_steps, scenario.T0)
     fixed = scenario.mpc_speed == "law" or scenario.mpc_steps == 1  # no later step to time

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
 
 __all__ = ["ARM_STEP", "Prediction", "config_of", "predict", "state_of", "step", "step_jacobians"]
 

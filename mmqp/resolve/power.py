@@ -63,8 +63,8 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from ..checks import check_number
+from ..controller import DEFAULT_T0
 from ..errors import ConfigError, ParameterError
-from ..kinematic import DEFAULT_T0
 from .base import DEFAULT_BACKEND, Bounds, Resolution, Status
 from .power_defaults import AUX_REGULARISATION, DEFAULT_V0_WEIGHT
 from .power_model import PowerModel, build_power_model
@@ -72,10 +72,10 @@ from .qp import DEFAULT_SLACK_WEIGHT, SLACK_TOLERANCE, WeightedQP, tick_arrays
 from .workspace import Workspace
 
 if TYPE_CHECKING:
-    from ..actuators import ActuatorTable
-    from ..path import PathSample
+    from ..actuators.table import ActuatorTable
+    from ..path.path import PathSample
     from ..plant.options import PlantOptions
-    from ..robot import Robot
+    from ..robot.robot import Robot
     from ..scenario import Scenario
 
 __all__ = [
@@ -378,7 +378,7 @@ def from_scenario(scenario: Scenario, robot: Robot) -> PowerQP:
 
     Registered as the resolver ``qp-power``.
     """
-    from ..param_sets import parameter_table
+    from ..actuators.param_sets import parameter_table
     from ..plant.options import PlantOptions
 
     table = robot.actuators()

@@ -52,9 +52,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..actuators import DRIVE_ROLES, ROLE_ARM, ActuatorTable
+from ..actuators.table import DRIVE_ROLES, ROLE_ARM, ActuatorTable
 from ..checks import check_number
-from ..kinematic import DEFAULT_T0
+from ..controller import DEFAULT_T0
 from ..plant.drive import YAW, Drive, build_drive
 from ..plant.ground import (
     GroundForces,
@@ -68,7 +68,7 @@ from ..plant.options import PlantOptions
 if TYPE_CHECKING:
     import pinocchio as pin
 
-    from ..robot import Robot
+    from ..robot.robot import Robot
 
 __all__ = ["GRAVITY", "YAW_PROBE", "PowerModel", "build_power_model", "huber", "nominal_loads"]
 

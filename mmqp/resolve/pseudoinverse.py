@@ -38,7 +38,7 @@ from ..checks import check_number, reject
 from .base import Bounds, Resolution, Resolver, Status
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
     from ..scenario import Scenario
 
 __all__ = ["PseudoInverse", "from_scenario"]
@@ -46,7 +46,7 @@ __all__ = ["PseudoInverse", "from_scenario"]
 
 def from_scenario(scenario: Scenario, robot: Robot) -> PseudoInverse:
     """Eq. (11) with the scenario's weighting, damping and saturation (registered as ``pinv``)."""
-    from ..weights import scenario_weights
+    from .weights import scenario_weights
 
     return PseudoInverse(
         weights=scenario_weights(scenario, robot),

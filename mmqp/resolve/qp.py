@@ -82,7 +82,7 @@ from .pseudoinverse import PseudoInverse
 from .workspace import Workspace
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
     from ..scenario import Scenario
 
 __all__ = [
@@ -475,7 +475,7 @@ def from_scenario(scenario: Scenario, robot: Robot) -> WeightedQP:
 
     Registered as the resolver ``qp``.
     """
-    from ..weights import scenario_weights
+    from .weights import scenario_weights
 
     return WeightedQP(
         weights=scenario_weights(scenario, robot),

@@ -1,0 +1,75 @@
+"""The energy meter: what the actuators draw from the bus, by term and by scope.
+
+The package's modules, each one idea:
+
+* ``meter`` — the actuators' electrical model and the meter that integrates it;
+* ``terms`` — the power terms: their names, the evaluation record, the equations;
+* ``summary`` — what a metered run reports: its summary, its per-tick log, the paper's units;
+* ``scopes`` — meter scopes: which part of the metered energy a figure counts;
+* ``kernel`` — the meter's tick in one compiled pass (numba).
+
+The names below are loaded lazily (PEP 562): ``from mmqp.energy import EnergyMeter``
+imports :mod:`mmqp.energy.meter` and what it needs, nothing else.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .meter import EnergyMeter, EnergyModel, TickPower
+    from .scopes import HEADLINE_SCOPE, SCOPES, scope_energies, scope_energy, scope_label
+    from .summary import EnergyLog, EnergySummary, charge_to_energy, energy_to_charge
+    from .terms import ACTUATOR_TERMS, ENERGY_TERMS, EnergyEvaluation, power_terms
+
+__all__ = [
+    "ACTUATOR_TERMS",
+    "ENERGY_TERMS",
+    "HEADLINE_SCOPE",
+    "SCOPES",
+    "EnergyEvaluation",
+    "EnergyLog",
+    "EnergyMeter",
+    "EnergyModel",
+    "EnergySummary",
+    "TickPower",
+    "charge_to_energy",
+    "energy_to_charge",
+    "power_terms",
+    "scope_energies",
+    "scope_energy",
+    "scope_label",
+]
+
+#: Public name -> the submodule that defines it.
+_SOURCES = {
+    "ACTUATOR_TERMS": "terms",
+    "ENERGY_TERMS": "terms",
+    "HEADLINE_SCOPE": "scopes",
+    "SCOPES": "scopes",
+    "EnergyEvaluation": "terms",
+    "EnergyLog": "summary",
+    "EnergyMeter": "meter",
+    "EnergyModel": "meter",
+    "EnergySummary": "summary",
+    "TickPower": "meter",
+    "charge_to_energy": "summary",
+    "energy_to_charge": "summary",
+    "power_terms": "terms",
+    "scope_energies": "scopes",
+    "scope_energy": "scopes",
+    "scope_label": "scopes",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the submodule that defines ``name`` and return it (PEP 562)."""
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{source}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -1,0 +1,51 @@
+"""The tick's limits: boxes on the controlled velocity v = [u, ω, q̇_arm].
+
+The package's modules, each one idea:
+
+* ``families`` — :class:`Limits`: the velocity, position and acceleration families;
+* ``tick`` — the families of one robot and period, filled in place every tick;
+* ``kernel`` — the compiled loop of that fill.
+
+(``mmqp.bound`` is the optimal-control energy bound, another thing.)
+
+The names below are loaded lazily (PEP 562): ``from mmqp.limits import DEFAULT_FAMILIES``
+imports :mod:`mmqp.limits.families` and what it needs, nothing else.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .families import DEFAULT_FAMILIES, LIMIT_FAMILIES, Limits, default_accel_limit
+    from .tick import TickBounds
+
+__all__ = [
+    "DEFAULT_FAMILIES",
+    "LIMIT_FAMILIES",
+    "Limits",
+    "TickBounds",
+    "default_accel_limit",
+]
+
+#: Public name -> the submodule that defines it.
+_SOURCES = {
+    "DEFAULT_FAMILIES": "families",
+    "LIMIT_FAMILIES": "families",
+    "Limits": "families",
+    "TickBounds": "tick",
+    "default_accel_limit": "families",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the submodule that defines ``name`` and return it (PEP 562)."""
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{source}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -1,0 +1,105 @@
+"""The robot: a mobile manipulator on a unicycle base, loaded from a URDF into Pinocchio.
+
+The package's modules, each one idea:
+
+* ``robot`` — :class:`Robot`, :class:`RobotSpec`, the built-in robots and :data:`ROBOTS`;
+* ``file`` — robot files: a ``robot.toml`` beside a URDF;
+* ``model`` — the Pinocchio model of a spec, built in named steps;
+* ``urdf_check`` — checks of a URDF's physics that Pinocchio's parser does not make;
+* ``urdf_mount`` — a URDF mounted on the mobile base, with an optional chassis;
+* ``actuator_estimate`` — estimated actuators for a robot with no actuator table;
+* ``report`` — what ``mmqp robots --check`` reports about a robot.
+
+The names below are loaded lazily (PEP 562): ``from mmqp.robot import ROBOTS``
+imports :mod:`mmqp.robot.robot` and what it needs, nothing else.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .actuator_estimate import estimate_actuators
+    from .file import open_robot, read_robot_file, robot_from_meta, robot_meta
+    from .report import RobotReport, check_robot_file, robot_report
+    from .robot import (
+        ROBOT_NAMES,
+        ROBOTS,
+        TIAGO_ARM_JOINTS,
+        TIAGO_LOCKED,
+        Robot,
+        RobotSpec,
+        load_robot,
+        paper_robot_spec,
+        robot_names,
+        robot_spec,
+        tiago_spec,
+    )
+    from .urdf_check import check_urdf, urdf_problems
+    from .urdf_mount import Chassis, mounted_urdf
+
+__all__ = [
+    "ROBOTS",
+    "ROBOT_NAMES",
+    "TIAGO_ARM_JOINTS",
+    "TIAGO_LOCKED",
+    "Chassis",
+    "Robot",
+    "RobotReport",
+    "RobotSpec",
+    "check_robot_file",
+    "check_urdf",
+    "estimate_actuators",
+    "load_robot",
+    "mounted_urdf",
+    "open_robot",
+    "paper_robot_spec",
+    "read_robot_file",
+    "robot_from_meta",
+    "robot_meta",
+    "robot_names",
+    "robot_report",
+    "robot_spec",
+    "tiago_spec",
+    "urdf_problems",
+]
+
+#: Public name -> the submodule that defines it.
+_SOURCES = {
+    "ROBOTS": "robot",
+    "ROBOT_NAMES": "robot",
+    "TIAGO_ARM_JOINTS": "robot",
+    "TIAGO_LOCKED": "robot",
+    "Chassis": "urdf_mount",
+    "Robot": "robot",
+    "RobotReport": "report",
+    "RobotSpec": "robot",
+    "check_robot_file": "report",
+    "check_urdf": "urdf_check",
+    "estimate_actuators": "actuator_estimate",
+    "load_robot": "robot",
+    "mounted_urdf": "urdf_mount",
+    "open_robot": "file",
+    "paper_robot_spec": "robot",
+    "read_robot_file": "file",
+    "robot_from_meta": "file",
+    "robot_meta": "file",
+    "robot_names": "robot",
+    "robot_report": "report",
+    "robot_spec": "robot",
+    "tiago_spec": "robot",
+    "urdf_problems": "urdf_check",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the submodule that defines ``name`` and return it (PEP 562)."""
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{source}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -1,0 +1,62 @@
+"""Secondary objectives: the velocity v0 for the null space of the task (eq. 13).
+
+The package's modules, each one idea:
+
+* ``objectives`` — the objectives, the q_dm posture search and :data:`SECONDARIES`;
+* ``posture_cache`` — a disk cache of searched postures, shared by processes and runs.
+
+The names below are loaded lazily (PEP 562): ``from mmqp.secondary import SECONDARIES``
+imports :mod:`mmqp.secondary.objectives` and what it needs, nothing else.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .objectives import (
+        SECONDARIES,
+        ManipulabilityGradient,
+        NoSecondary,
+        PaperSecondary,
+        Secondary,
+        max_manipulability_posture,
+        search_posture,
+    )
+    from .posture_cache import cached_posture
+
+__all__ = [
+    "SECONDARIES",
+    "ManipulabilityGradient",
+    "NoSecondary",
+    "PaperSecondary",
+    "Secondary",
+    "cached_posture",
+    "max_manipulability_posture",
+    "search_posture",
+]
+
+#: Public name -> the submodule that defines it.
+_SOURCES = {
+    "SECONDARIES": "objectives",
+    "ManipulabilityGradient": "objectives",
+    "NoSecondary": "objectives",
+    "PaperSecondary": "objectives",
+    "Secondary": "objectives",
+    "cached_posture": "posture_cache",
+    "max_manipulability_posture": "objectives",
+    "search_posture": "objectives",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the submodule that defines ``name`` and return it (PEP 562)."""
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{source}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -1,0 +1,58 @@
+"""Desired-speed laws: how fast the end effector should move along the path.
+
+The package's modules, each one idea:
+
+* ``laws`` — :class:`SpeedLaw`, constant and ROC, and :data:`SPEED_LAWS`;
+* ``energy`` — the laws ``energy`` and ``energy-online`` (a package).
+
+The energy law and its online variant are in :mod:`mmqp.speed.energy`.
+
+The names below are loaded lazily (PEP 562): ``from mmqp.speed import SPEED_LAWS``
+imports :mod:`mmqp.speed.laws` and what it needs, nothing else.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .laws import (
+        SPEED_LAW_NAMES,
+        SPEED_LAWS,
+        ConstantSpeed,
+        CurvatureSpeed,
+        SpeedLaw,
+        make_speed_law,
+    )
+
+__all__ = [
+    "SPEED_LAWS",
+    "SPEED_LAW_NAMES",
+    "ConstantSpeed",
+    "CurvatureSpeed",
+    "SpeedLaw",
+    "make_speed_law",
+]
+
+#: Public name -> the submodule that defines it.
+_SOURCES = {
+    "SPEED_LAWS": "laws",
+    "SPEED_LAW_NAMES": "laws",
+    "ConstantSpeed": "laws",
+    "CurvatureSpeed": "laws",
+    "SpeedLaw": "laws",
+    "make_speed_law": "laws",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the submodule that defines ``name`` and return it (PEP 562)."""
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{source}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -1,0 +1,145 @@
+"""Desired-speed laws: how fast the end effector should move along the path.
+
+The kinematic reference of eq. (6)–(7) feeds forward ``v_d · t̂``, the desired
+speed along the unit tangent of the path at the nearest point. Two laws ship:
+
+* :class:`ConstantSpeed`: v_d = v_max.
+* :class:`CurvatureSpeed`: the paper's law of §4.1.2, v_d = v_max / (1 + k·tanh Γ),
+  with Γ the *curvature* [1/m] of the path at the nearest point (the paper calls
+  Γ a radius of curvature, but its formula is the curvature), so the robot slows
+  down where the path bends.
+
+Two more, ``energy`` (:mod:`mmqp.speed.energy.law`) and its online variant
+``energy-online`` (:mod:`mmqp.speed.energy.online`), are registered by name
+only, so that they are imported when first used.
+
+Laws are looked up by name in :data:`SPEED_LAWS`; a registered factory takes
+the :class:`~mmqp.scenario.Scenario` and returns a :class:`SpeedLaw`. Other
+packages add laws through the entry-point group ``mmqp.speed_laws``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from ..checks import check_choice, check_number
+from ..registry import Registry
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+__all__ = [
+    "SPEED_LAWS",
+    "SPEED_LAW_NAMES",
+    "ConstantSpeed",
+    "CurvatureSpeed",
+    "SpeedLaw",
+    "make_speed_law",
+]
+
+#: The laws this package ships (accepted by :func:`make_speed_law`).
+SPEED_LAW_NAMES = ("constant", "roc")
+
+#: Speed laws by name: factory(scenario) -> SpeedLaw.
+SPEED_LAWS: Registry[Callable[[Scenario], SpeedLaw]] = Registry("speed law", "mmqp.speed_laws")
+
+
+class SpeedLaw(ABC):
+    """A desired end-effector speed as a function of the path curvature."""
+
+    v_max: float
+
+    @abstractmethod
+    def __call__(self, curvature: float) -> float:
+        """Return the desired speed v_d [m/s] at a point of curvature Γ [1/m]."""
+
+    def at(self, s: float, curvature: float) -> float:
+        """Return v_d [m/s] at progress s [m] along the path and curvature Γ [1/m].
+
+        Laws of the curvature only (the default) ignore s; a law precomputed
+        along the path (``energy``) reads its profile at s.
+        """
+        return self(curvature)
+
+
+@dataclass(frozen=True)
+class ConstantSpeed(SpeedLaw):
+    """v_d = v_max everywhere.
+
+    Attributes:
+        v_max: Desired speed [m/s], > 0.
+    """
+
+    v_max: float
+
+    def __post_init__(self) -> None:
+        check_number("v_max", self.v_max, 0, low_open=True, unit="m/s")
+
+    def __call__(self, curvature: float) -> float:
+        """Return v_max [m/s] whatever the curvature [1/m]."""
+        return self.v_max
+
+
+@dataclass(frozen=True)
+class CurvatureSpeed(SpeedLaw):
+    """The paper's radius-of-curvature (ROC) law: v_d = v_max / (1 + k·tanh Γ).
+
+    Attributes:
+        v_max: Speed on straight stretches [m/s], > 0.
+        k: Dimensionless slow-down gain, ≥ 0; in a tight curve (tanh Γ → 1)
+            the speed tends to v_max / (1 + k).
+    """
+
+    v_max: float
+    k: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_number("v_max", self.v_max, 0, low_open=True, unit="m/s")
+        check_number("k", self.k, 0)
+
+    def __call__(self, curvature: float) -> float:
+        """Return v_d [m/s] at curvature Γ [1/m] (Γ ≥ 0)."""
+        return self.v_max / (1.0 + self.k * math.tanh(curvature))
+
+
+def make_speed_law(name: str, v_max: float, k: float = 1.0) -> SpeedLaw:
+    """Build a speed law by name: ``"constant"`` or ``"roc"`` (the paper's curvature law).
+
+    Raises:
+        ParameterError: Unknown name or out-of-range parameter.
+    """
+    check_choice("speed_law", name, SPEED_LAW_NAMES)
+    if name == "constant":
+        return ConstantSpeed(v_max)
+    return CurvatureSpeed(v_max, k)
+
+
+@SPEED_LAWS.register("constant")
+def _constant(scenario: Scenario) -> SpeedLaw:
+    """v_max everywhere."""
+    return ConstantSpeed(scenario.v_max)
+
+
+@SPEED_LAWS.register("roc")
+def _roc(scenario: Scenario) -> SpeedLaw:
+    """v_max/(1 + k tanh(curvature)): the paper's law, slower in curves."""
+    return CurvatureSpeed(scenario.v_max, scenario.k)
+
+
+SPEED_LAWS.register(
+    "energy",
+    "mmqp.speed.energy.law:make_energy_law",
+    doc="the profile along the path minimising the identified energy, within v_max, "
+    "the wheels' limits in curves and an acceleration limit (docs/energy-law.md)",
+)
+SPEED_LAWS.register(
+    "energy-online",
+    "mmqp.speed.energy.online:make_online_law",
+    doc="the energy law whose power model is re-identified from the meter as it runs "
+    "(recursive least squares, forgetting), re-planned ahead when it moves "
+    "(docs/energy-law.md#online-identification)",
+)
