@@ -32,8 +32,9 @@ from collections.abc import Callable
 import numpy as np
 import qpsolvers
 
+from mmqp.limits.box import Bounds
 from mmqp.limits.families import Limits
-from mmqp.resolve import Bounds, PseudoInverse
+from mmqp.resolve.pseudoinverse import PseudoInverse
 from mmqp.resolve.qp import BACKEND_SETTINGS, NoSolutionFound, WeightedQP
 
 from .common import interleaved, timing_stats

@@ -45,8 +45,8 @@ from mmqp.experiments.sweep import (
     run_sweep,
 )
 from mmqp.experiments.tabular import csv_text
+from mmqp.files.atomic import atomic_write
 from mmqp.files.provenance import machine, versions
-from mmqp.results.io import atomic_write
 from mmqp.scenario import Scenario
 
 #: The brief's target for 2 workers against 1.

@@ -182,7 +182,7 @@ def write_results(
     out: Path, name: str, report: dict, header: list[str], rows: list[list[object]]
 ) -> None:
     """Write ``out/name.json`` (the report) and ``out/name.csv`` (header + rows), atomically."""
-    from mmqp.results.io import atomic_write
+    from mmqp.files.atomic import atomic_write
 
     out.mkdir(parents=True, exist_ok=True)
     with atomic_write(out / f"{name}.json") as f:

@@ -62,9 +62,10 @@ import pinocchio as pin
 
 from mmqp.build import build
 from mmqp.controller import KinematicController
+from mmqp.limits.box import Bounds
 from mmqp.limits.families import Limits
 from mmqp.plant.compensation import Compensator
-from mmqp.resolve import Bounds, PseudoInverse
+from mmqp.resolve.pseudoinverse import PseudoInverse
 from mmqp.resolve.qp import NoSolutionFound, WeightedQP
 from mmqp.scenario import DEFAULT_LIMITS, LIMIT_FAMILIES
 

@@ -449,7 +449,7 @@ def format_markdown(report: dict) -> str:
 
 def write_bench(report: dict, out: Path) -> dict[str, Path]:
     """Write ``bench.json``, ``.csv``, ``.txt`` (the table) and ``.md`` in ``out``, atomically."""
-    from mmqp.results.io import atomic_write
+    from mmqp.files.atomic import atomic_write
 
     write_results(out, "bench", report, list(CSV_FIELDS), bench_rows(report))
     with atomic_write(out / "bench.txt") as f:

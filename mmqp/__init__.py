@@ -37,22 +37,22 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 #: Public name -> the module that defines it (imported on first use).
 _LAZY = {
-    "PLANTS": "plant.tracking",
+    "PLANTS": "plant.base",
     "RESOLVERS": "resolve",
-    "ROBOTS": "robot.robot",
-    "SECONDARIES": "secondary.objectives",
-    "SPEED_LAWS": "speed.laws",
-    "Bounds": "resolve.base",
+    "ROBOTS": "robot.spec",
+    "SECONDARIES": "secondary.base",
+    "SPEED_LAWS": "speed.base",
+    "Bounds": "limits.box",
     "Path": "path.path",
     "PseudoInverse": "resolve.pseudoinverse",
     "Resolution": "resolve.base",
     "Resolver": "resolve.base",
     "Robot": "robot.robot",
-    "RobotSpec": "robot.robot",
+    "RobotSpec": "robot.spec",
     "Run": "results.run",
     "Scenario": "scenario",
-    "SpeedLaw": "speed.laws",
-    "Secondary": "secondary.objectives",
+    "SpeedLaw": "speed.base",
+    "Secondary": "secondary.base",
     "Simulation": "build",
     "Status": "resolve.base",
     "WeightedQP": "resolve.qp",
@@ -69,20 +69,22 @@ _LAZY = {
 if TYPE_CHECKING:
     from .build import Simulation, build
     from .config import load_scenario
+    from .limits.box import Bounds
     from .path.path import Path
     from .path.presets import load_path, preset
-    from .plant.tracking import PLANTS
+    from .plant.base import PLANTS
     from .resolve import RESOLVERS
-    from .resolve.base import Bounds, Resolution, Resolver, Status
+    from .resolve.base import Resolution, Resolver, Status
     from .resolve.pseudoinverse import PseudoInverse
     from .resolve.qp import WeightedQP
     from .results.io import load_run, save_run
     from .results.run import Run
-    from .robot.robot import ROBOTS, Robot, RobotSpec, load_robot
+    from .robot.robot import Robot, load_robot
+    from .robot.spec import ROBOTS, RobotSpec
     from .scenario import Scenario
-    from .secondary.objectives import SECONDARIES, Secondary
+    from .secondary.base import SECONDARIES, Secondary
     from .sim import simulate
-    from .speed.laws import SPEED_LAWS, SpeedLaw
+    from .speed.base import SPEED_LAWS, SpeedLaw
 
 __all__ = [
     "PLANTS",

@@ -5,7 +5,7 @@ arm can reach the path, and asks each kind's registry for its object: the speed
 law (:data:`mmqp.speed.SPEED_LAWS`), the secondary objective
 (:data:`mmqp.secondary.SECONDARIES`), the resolver
 (:data:`mmqp.resolve.RESOLVERS`) and how the robot follows the command
-(:data:`mmqp.plant.tracking.PLANTS`). It places the robot with its end effector on
+(:data:`mmqp.plant.PLANTS`). It places the robot with its end effector on
 the path's start. :func:`mmqp.sim.simulate` runs the result.
 """
 
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -22,14 +21,15 @@ from .errors import UnreachablePathError
 from .limits.families import Limits, default_accel_limit
 from .path.path import Path
 from .path.presets import load_path
-from .plant.tracking import PLANTS
+from .plant.base import PLANTS, Tracking
 from .resolve import RESOLVERS
 from .robot.file import open_robot
 from .robot.robot import Robot
 from .sanity import check_sanity
 from .scenario import Scenario
-from .secondary.objectives import SECONDARIES, max_manipulability_posture
-from .speed.laws import SPEED_LAWS
+from .secondary.base import SECONDARIES
+from .secondary.objectives import max_manipulability_posture
+from .speed.base import SPEED_LAWS
 
 __all__ = [
     "PLACEMENT_ITERATIONS",
@@ -56,7 +56,7 @@ class Simulation:
         path: The path.
         controller: The kinematic controller.
         q0: (nq,) initial configuration (end effector on the path start).
-        tracking: How the robot follows v_c (a :data:`~mmqp.plant.tracking.PLANTS` kind).
+        tracking: How the robot follows v_c (a :data:`~mmqp.plant.base.PLANTS` kind).
     """
 
     scenario: Scenario
@@ -64,7 +64,7 @@ class Simulation:
     path: Path
     controller: KinematicController
     q0: np.ndarray
-    tracking: Any
+    tracking: Tracking
 
 
 def limits_for(scenario: Scenario, robot: Robot) -> Limits | None:

@@ -24,17 +24,18 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from .checks import accepted_number, check_number, reject
-from .resolve import Bounds, Resolver
+from .limits.box import Bounds
+from .resolve import Resolver
 
 if TYPE_CHECKING:
+    from .limits.box import TickBounds
     from .limits.families import Limits
-    from .limits.tick import TickBounds
     from .path.nearest import GlobalSearch
     from .path.path import Path, PathSample
     from .resolve import Resolution
     from .robot.robot import Robot
-    from .secondary.objectives import Secondary
-    from .speed.laws import SpeedLaw
+    from .secondary.base import Secondary
+    from .speed.base import SpeedLaw
 
 __all__ = [
     "DEFAULT_GAINS",

@@ -6,10 +6,7 @@ Each message names the bad value and what is accepted.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from .results.run import Run
+from typing import Any
 
 __all__ = [
     "ActuatorError",
@@ -70,9 +67,11 @@ class SimulationError(MmqpError):
     """A simulation could not go on (its state went non-finite, a solve failed).
 
     Attributes:
-        run: What was computed up to the failing tick (a ``mmqp.results.run.Run``), or None.
+        run: What was computed up to the failing tick (a :class:`mmqp.results.Run`),
+            or None. Not typed as one here: the exceptions are the foundation every
+            layer raises from, the Run is a result two layers up.
     """
 
-    def __init__(self, message: str, run: Run | None = None) -> None:
+    def __init__(self, message: str, run: Any = None) -> None:
         super().__init__(message)
         self.run = run

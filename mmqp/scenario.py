@@ -27,8 +27,8 @@ from .controller import DEFAULT_GAINS, DEFAULT_T0
 from .errors import ConfigError
 from .limits.families import DEFAULT_FAMILIES, LIMIT_FAMILIES
 from .options import Option, convert
+from .plant.base import PLANTS
 from .plant.options import GROUND_MODELS
-from .plant.tracking import PLANTS
 from .resolve import DEFAULT_BACKEND, FALLBACKS, RESOLVERS
 from .resolve.mpc_options import (
     DEFAULT_HORIZON,
@@ -40,27 +40,11 @@ from .resolve.mpc_options import (
 )
 from .resolve.power_defaults import DEFAULT_V0_WEIGHT
 from .resolve.weights import DEFAULT_PLATFORM_WEIGHT, WEIGHTING_NAMES
-from .secondary.objectives import SECONDARIES
-from .speed.laws import SPEED_LAWS
+from .secondary.base import SECONDARIES
+from .speed.base import SPEED_LAWS
+from .speed.energy.options import BUDGET_PAPER, ONLINE_PRIORS, PRIOR_PLANT
 
-__all__ = [
-    "BUDGET_PAPER",
-    "DEFAULT_LIMITS",
-    "LIMIT_FAMILIES",
-    "ONLINE_PRIORS",
-    "OPTIONS",
-    "PRIOR_PLANT",
-    "Scenario",
-]
-
-#: Where the ``energy-online`` law's prior comes from (:mod:`mmqp.speed.energy.prior`).
-ONLINE_PRIORS = ("auto", "ident", "table")
-
-#: The ``error_budget`` value that means "the error the paper's ROC law is predicted to have".
-BUDGET_PAPER = "paper"
-
-#: The ``prior_params`` value that means "the plant's own parameter set".
-PRIOR_PLANT = "plant"
+__all__ = ["DEFAULT_LIMITS", "LIMIT_FAMILIES", "OPTIONS", "Scenario"]
 
 #: Bound families on by default (see :mod:`mmqp.limits`).
 DEFAULT_LIMITS = DEFAULT_FAMILIES

@@ -26,7 +26,7 @@ import dataclasses
 import logging
 import math
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -40,6 +40,10 @@ from .results.ticklog import CHUNK_TICKS, TickLog
 from .robot.file import robot_meta
 from .robot.model import ESTIMATED
 from .scenario import Scenario
+
+if TYPE_CHECKING:
+    from .controller import Tick
+    from .plant.base import Advance
 
 __all__ = ["STALL_PROGRESS", "STALL_TIME", "VERSIONED_PACKAGES", "simulate"]
 
@@ -122,7 +126,8 @@ def simulate(
     arrays = log.arrays()
     energy = None
     if tracking.metered and log.size:
-        energy = tracking.energy_summary(max(reached, 0.0)).to_dict()
+        summary = tracking.energy_summary(max(reached, 0.0))
+        energy = None if summary is None else summary.to_dict()
     run = _make_run(sim, arrays, "failed" if failure else status, energy)
     if failure:
         raise SimulationError(failure, run=run)
@@ -215,8 +220,8 @@ def _record(
     t: float,
     q: np.ndarray,
     v_meas: np.ndarray,
-    tick: Any,
-    step: Any,
+    tick: Tick,
+    step: Advance,
     base: tuple[float, float, float],
     sim: Simulation,
 ) -> None:

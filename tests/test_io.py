@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from mmqp.errors import RunFileError
-from mmqp.results.io import atomic_write, load_run, save_run
+from mmqp.files.atomic import atomic_write
+from mmqp.results.io import load_run, save_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 

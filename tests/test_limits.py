@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 import mmqp.limits.families as limits_module
 from mmqp.actuators import load_actuator_table
 from mmqp.errors import ActuatorError, ParameterError
+from mmqp.limits.box import Bounds
 from mmqp.limits.families import (
     ACCEL_RISE_TIME,
     ACCEL_SAMPLES,
@@ -20,7 +21,6 @@ from mmqp.limits.families import (
     Limits,
     default_accel_limit,
 )
-from mmqp.resolve import Bounds
 
 T0 = 0.05
 seeds = st.integers(min_value=0, max_value=2**32 - 1)

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from mmqp.cli import main
 from mmqp.config import load_scenario
 from mmqp.errors import ConfigError, RobotModelError
-from mmqp.plant.tracking import PLANTS
+from mmqp.plant.base import PLANTS
 from mmqp.robot.actuator_estimate import (
     BUS_VOLTAGE,
     RANGE_FACTORS,
@@ -25,7 +25,8 @@ from mmqp.robot.actuator_estimate import (
     estimate_servo,
 )
 from mmqp.robot.file import open_robot, parse_robot_file, read_robot_file
-from mmqp.robot.robot import Robot, _example_robot_data_dir
+from mmqp.robot.robot import Robot
+from mmqp.robot.spec import _example_robot_data_dir
 from mmqp.robot.urdf_check import urdf_problems
 from mmqp.scenario import Scenario
 

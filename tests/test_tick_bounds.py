@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mmqp.limits import Limits, default_accel_limit
-from mmqp.resolve import Bounds
+from mmqp.limits.box import Bounds
 from mmqp.resolve.qp import WeightedQP
 
 seeds = st.integers(min_value=0, max_value=2**32 - 1)

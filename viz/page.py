@@ -33,7 +33,7 @@ from typing import Any
 import meshcat
 import umsgpack
 
-from mmqp.results.io import atomic_write
+from mmqp.files.atomic import atomic_write
 
 from .scene import ROOT, Scene
 

@@ -43,7 +43,7 @@ from meshcat.servers.zmqserver import (
     ZMQWebSocketBridge,
 )
 
-from mmqp.results.io import write_json
+from mmqp.files.atomic import write_json
 
 __all__ = [
     "LOOPBACK",

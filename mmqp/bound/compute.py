@@ -14,6 +14,7 @@ from ..errors import ConfigError, MmqpError
 from ..limits.families import default_accel_limit
 from ..plant.drive import build_drive
 from ..plant.ground import ground_forces
+from ..plant.tracking import DynamicTracking
 from .casadi_import import require_casadi
 from .model import ReducedModel
 from .problem import BoundLimits, BoundSettings, BoundSolution, solve_bound
@@ -69,8 +70,16 @@ class BoundResult(NamedTuple):
 
 
 def reduced_model(sim: Simulation) -> ReducedModel:
-    """The reduced model of a built simulation on the dynamic plant (its own constants)."""
+    """The reduced model of a built simulation on the dynamic plant (its own constants).
+
+    Raises:
+        ConfigError: The simulation is on another plant.
+    """
     tracking = sim.tracking
+    if not isinstance(tracking, DynamicTracking):
+        raise ConfigError(
+            f"plant = {sim.scenario.plant!r} is not accepted for the bound; accepted: dynamic"
+        )
     plant = tracking.plant
     drive = build_drive(sim.robot, plant.table, plant.options)
     ground = ground_forces(drive, plant.wheel_loads(sim.q0))

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ..errors import ParameterError
-from ..plant.tracking import PLANTS
+from ..plant.base import PLANTS
 
 if TYPE_CHECKING:
     from ..results.run import Run

@@ -285,7 +285,7 @@ def _uncertainty_table(robot: str) -> Any:
     """The robot's actuator table, whose [estimated] entries are the factors."""
     from ..actuators.table import load_actuator_table
     from ..errors import ConfigError
-    from ..robot.robot import robot_spec
+    from ..robot.spec import robot_spec
 
     spec = robot_spec(robot)
     if spec.actuator_table is None:

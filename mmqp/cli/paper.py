@@ -119,7 +119,7 @@ def _validation(
 ) -> str:
     """Write validation.json; return the fit/validation table and Table 1's saving per scope."""
     from ..experiments.paper_validation import format_validation, table1_signs, validation_rows
-    from ..results.io import write_json
+    from ..files.atomic import write_json
 
     rows = validation_rows(passes["default"], passes.get("paper-fit")) if args.validation else ()
     signs = table1_signs(passes[main_set])
@@ -127,7 +127,7 @@ def _validation(
     if args.uncertainty:
         from ..actuators.table import load_actuator_table
         from ..experiments.paper_uncertainty import table1_uncertainty
-        from ..robot.robot import robot_spec
+        from ..robot.spec import robot_spec
 
         table = load_actuator_table(robot_spec("paper").actuator_table)
         found = table1_uncertainty(

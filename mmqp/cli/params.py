@@ -50,7 +50,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
     from ..actuators.constants import format_parameters, parameter_rows, parameters_document
     from ..actuators.param_sets import check_parameter_set, parameter_table
     from ..actuators.table import load_actuator_table
-    from ..robot.robot import robot_spec
+    from ..robot.spec import robot_spec
 
     if args.table is not None:
         origin = str(args.table)

@@ -33,7 +33,8 @@ def add_robots_parser(sub: Any) -> None:
 def _cmd_robots(args: argparse.Namespace) -> int:
     if args.check is not None:
         return _check(args.check)
-    from ..robot.robot import ROBOTS, load_robot
+    from ..robot.robot import load_robot
+    from ..robot.spec import ROBOTS
 
     for entry in ROBOTS.entries():  # the shipped robots, then those of plugins
         robot = load_robot(entry.name)

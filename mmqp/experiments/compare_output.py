@@ -24,7 +24,7 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from ..energy.scopes import BUS, HEADLINE_SCOPE, SCOPES, scope_label
-from ..results.io import atomic_write, write_json
+from ..files.atomic import atomic_write, write_json
 from ..results.report_html import Figure, Section, Table, write_report
 from ..scenario import Scenario
 from .compare_drawing import PNG, draw_all

@@ -224,7 +224,7 @@ def compare_plan(
     Raises:
         ConfigError: An unknown name, or an open path shorter than the distance.
     """
-    from ..speed.laws import SPEED_LAWS as SPEED_LAW_REGISTRY
+    from ..speed.base import SPEED_LAWS as SPEED_LAW_REGISTRY
 
     base = base if base is not None else Scenario()
     paths = _choose("path", paths if paths is not None else (QUICK_PATHS if quick else PATHS), None)

@@ -166,7 +166,7 @@ def savings_of(rows: Sequence[CompareRow]) -> list[CompareRow]:
 def drive_actuators(robot: str) -> frozenset[str]:
     """Return the names of the robot's actuators with a drive role (none without a table)."""
     from ..actuators.table import DRIVE_ROLES, load_actuator_table
-    from ..robot.robot import robot_spec
+    from ..robot.spec import robot_spec
 
     spec = robot_spec(robot)
     if spec.actuator_table is None:

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..actuators.table import ActuatorTable
 from ..energy.scopes import SERVO_READINGS
-from ..results.io import atomic_write
+from ..files.atomic import atomic_write
 from .paper import paper_plan
 from .paper_data import PAPER_TABLE1, TABLE1_DISTANCE
 from .runner import Task, run_cells

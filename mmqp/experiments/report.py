@@ -13,7 +13,7 @@ or ``paper`` (as printed; derived values are listed in the JSON's
 ``paper_derived``), with the table's quantities as columns, then the run id, its
 status and its scenario as JSON text. Each JSON holds the same rows with the full
 scenario of every row, the notes, the energy breakdowns and the package versions.
-Every file is written atomically (:func:`mmqp.results.io.atomic_write`).
+Every file is written atomically (:func:`mmqp.files.atomic.atomic_write`).
 
 :func:`format_table` renders one experiment as aligned text for a terminal, our
 value beside the paper's for every configuration. The explanation of the energy
@@ -31,7 +31,8 @@ from pathlib import Path as FilePath
 from types import MappingProxyType
 from typing import Any
 
-from ..results.io import atomic_write, save_run, write_json
+from ..files.atomic import atomic_write, write_json
+from ..results.io import save_run
 from .paper import QUICK_SCALE, ExperimentResult, PaperResults
 from .paper_explain import PHYSICS, currents_note, explain, standby_power, verdicts
 from .paper_rows import metered_energy

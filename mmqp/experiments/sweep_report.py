@@ -18,8 +18,8 @@ from pathlib import Path as FilePath
 from types import MappingProxyType
 from typing import Any
 
+from ..files.atomic import atomic_write
 from ..files.provenance import versions
-from ..results.io import atomic_write
 from ..results.plots import figure_png, label_panel, pyplot
 from ..results.report_html import Figure, Section, Table, write_report
 from .runner import METRIC_KEYS

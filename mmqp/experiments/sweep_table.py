@@ -24,8 +24,8 @@ from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
+from ..files.atomic import atomic_write, write_json
 from ..files.provenance import versions
-from ..results.io import atomic_write, write_json
 from .keys import KEY_VERSION
 from .runner import METRIC_KEYS, RESULTS_FORMAT, SweepError
 from .sweep_spec import Cell, SweepSpec, jsonable

@@ -18,7 +18,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
-from ..results.io import atomic_write
+from ..files.atomic import atomic_write
 from .keys import canonical_json
 
 __all__ = [

@@ -35,7 +35,7 @@ from ..actuators.table import ActuatorTable
 from ..checks import reject
 from ..energy.scopes import HEADLINE_SCOPE, SCOPES
 from ..errors import ConfigError
-from ..results.io import atomic_write
+from ..files.atomic import atomic_write
 from .compare_plan import REFERENCE_VARIANT, CompareCell
 from .compare_run import CompareRow, row_of, savings_of
 from .compare_savings import baselines_of, relative_savings

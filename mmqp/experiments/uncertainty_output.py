@@ -15,7 +15,7 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from ..energy.scopes import HEADLINE_SCOPE, SCOPES
-from ..results.io import atomic_write, write_json
+from ..files.atomic import atomic_write, write_json
 from ..results.plots import GRID_ALPHA, figure_png, pyplot
 from ..results.report_html import Figure, Section, Table
 from .tabular import text_table

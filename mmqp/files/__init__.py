@@ -5,7 +5,8 @@ The package's modules, each one idea:
 * ``cache`` — the cache folder, one sub-folder per kind (``MMQP_CACHE``);
 * ``tempdirs`` — private temporary folders, cleaned on every exit path;
 * ``outputs`` — output folders checked before any work starts, and the fallback folder;
-* ``provenance`` — package versions and the machine a result was produced on.
+* ``provenance`` — package versions and the machine a result was produced on;
+* ``atomic`` — atomic writes: a temporary file moved into place, JSON written that way.
 
 The foundation's file helpers: nothing here knows a robot, a path or a Run.
 
@@ -19,6 +20,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from .atomic import atomic_write, write_json
     from .cache import CACHE_ENVIRONMENT, CACHE_OFF, cache_folder
     from .outputs import (
         check_output_file,
@@ -33,6 +35,7 @@ __all__ = [
     "CACHE_ENVIRONMENT",
     "CACHE_OFF",
     "Machine",
+    "atomic_write",
     "cache_folder",
     "check_output_file",
     "check_output_folder",
@@ -43,6 +46,7 @@ __all__ = [
     "private_folder",
     "remove_stale",
     "versions",
+    "write_json",
 ]
 
 #: Public name -> the submodule that defines it.
@@ -50,6 +54,7 @@ _SOURCES = {
     "CACHE_ENVIRONMENT": "cache",
     "CACHE_OFF": "cache",
     "Machine": "provenance",
+    "atomic_write": "atomic",
     "cache_folder": "cache",
     "check_output_file": "outputs",
     "check_output_folder": "outputs",
@@ -60,6 +65,7 @@ _SOURCES = {
     "private_folder": "tempdirs",
     "remove_stale": "tempdirs",
     "versions": "provenance",
+    "write_json": "atomic",
 }
 
 

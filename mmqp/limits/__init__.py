@@ -3,7 +3,7 @@
 The package's modules, each one idea:
 
 * ``families`` — :class:`Limits`: the velocity, position and acceleration families;
-* ``tick`` — the families of one robot and period, filled in place every tick;
+* ``box`` — :class:`Bounds`, the box lower ≤ v ≤ upper, and its fill every tick;
 * ``kernel`` — the compiled loop of that fill.
 
 (``mmqp.bound`` is the optimal-control energy bound, another thing.)
@@ -18,12 +18,13 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from .box import Bounds, TickBounds
     from .families import DEFAULT_FAMILIES, LIMIT_FAMILIES, Limits, default_accel_limit
-    from .tick import TickBounds
 
 __all__ = [
     "DEFAULT_FAMILIES",
     "LIMIT_FAMILIES",
+    "Bounds",
     "Limits",
     "TickBounds",
     "default_accel_limit",
@@ -33,8 +34,9 @@ __all__ = [
 _SOURCES = {
     "DEFAULT_FAMILIES": "families",
     "LIMIT_FAMILIES": "families",
+    "Bounds": "box",
     "Limits": "families",
-    "TickBounds": "tick",
+    "TickBounds": "box",
     "default_accel_limit": "families",
 }
 

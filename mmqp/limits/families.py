@@ -74,9 +74,8 @@ import numpy as np
 from ..actuators.table import ActuatorTable, load_actuator_table
 from ..checks import check_flag, check_number
 from ..errors import ActuatorError, ParameterError
-from ..resolve import Bounds
 from ..resolve.weights import robot_actuators
-from .tick import TickBounds
+from .box import Bounds, TickBounds
 
 if TYPE_CHECKING:
     from ..robot.robot import Robot
@@ -274,7 +273,7 @@ class Limits:
         """Return these families prepared for ``robot`` at control period T0 (in-place filling).
 
         The controller builds it once and fills its resolver's bound buffers with it
-        every tick (:meth:`mmqp.limits.tick.TickBounds.fill`); the floats are those of
+        every tick (:meth:`mmqp.limits.box.TickBounds.fill`); the floats are those of
         :meth:`bounds`.
 
         Raises:

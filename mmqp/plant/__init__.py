@@ -2,7 +2,8 @@
 
 The package's modules, each one idea:
 
-* ``tracking`` — how the robot follows v_c for one period: the plants of :data:`PLANTS`;
+* ``base`` — :class:`Tracking`, what the loop needs of a plant, and :data:`PLANTS`;
+* ``tracking`` — the plants ``kinematic`` (perfect tracking) and ``dynamic``;
 * ``options`` — :class:`PlantOptions`, the ground models and the defaults (no Pinocchio);
 * ``plant`` — :class:`Plant` (the equations of motion) and :class:`PlantStep`;
 * ``drive`` — the motor map A, the chain, the motors' constants, the loops' gains;
@@ -13,7 +14,7 @@ The package's modules, each one idea:
 * ``compensation`` — eq. (24)'s dynamic compensation: v_c to the loops' reference v_ref.
 
 The names below are loaded lazily (PEP 562): ``from mmqp.plant import PLANTS``
-imports :mod:`mmqp.plant.tracking` and what it needs, nothing else.
+imports :mod:`mmqp.plant.base` and what it needs, nothing else.
 """
 
 from __future__ import annotations
@@ -22,11 +23,12 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from .base import PLANTS, Advance, Tracking
     from .compensation import Compensator, InputModel
     from .drive import default_track_factor, motor_map
     from .options import DEFAULT_DT, FRICTION_SPEED, GROUND_MODELS, INTEGRAL_TIME, PlantOptions
     from .plant import Plant, PlantStep
-    from .tracking import PLANTS, Advance, DynamicTracking, PerfectTracking
+    from .tracking import DynamicTracking, PerfectTracking
 
 __all__ = [
     "DEFAULT_DT",
@@ -42,6 +44,7 @@ __all__ = [
     "Plant",
     "PlantOptions",
     "PlantStep",
+    "Tracking",
     "default_track_factor",
     "motor_map",
 ]
@@ -52,8 +55,8 @@ _SOURCES = {
     "FRICTION_SPEED": "options",
     "GROUND_MODELS": "options",
     "INTEGRAL_TIME": "options",
-    "PLANTS": "tracking",
-    "Advance": "tracking",
+    "PLANTS": "base",
+    "Advance": "base",
     "Compensator": "compensation",
     "DynamicTracking": "tracking",
     "InputModel": "compensation",
@@ -61,6 +64,7 @@ _SOURCES = {
     "Plant": "plant",
     "PlantOptions": "options",
     "PlantStep": "plant",
+    "Tracking": "base",
     "default_track_factor": "drive",
     "motor_map": "drive",
 }

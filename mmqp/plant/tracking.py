@@ -10,54 +10,28 @@ Two kinds, chosen by ``Scenario.plant``:
   follows v_ref for T0 on its 1 ms internal step; the energy meter integrates
   every internal step of every motor.
 
-Kinds are looked up by name in :data:`PLANTS`; a registered factory takes
-``(scenario, robot)`` and returns an object with the interface of these two
-classes (``kind``, ``metered``, ``reset``, ``advance``, ``energy_summary``).
+Both have the interface the simulation loop needs, :class:`~mmqp.plant.base.Tracking`;
+:data:`~mmqp.plant.base.PLANTS` names them (:func:`dynamic_tracking` and
+:func:`perfect_tracking` are their factories).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ConfigError, ParameterError, SimulationError
-from ..registry import Registry
+from .base import Advance
 
 if TYPE_CHECKING:
     from ..energy.meter import EnergyMeter, EnergySummary
     from ..robot.robot import Robot
     from ..scenario import Scenario
-    from . import Plant
     from .compensation import Compensator
+    from .plant import Plant
 
-__all__ = ["PLANTS", "Advance", "DynamicTracking", "PerfectTracking"]
-
-#: How the robot follows v_c, by name: factory(scenario, robot) -> tracking.
-PLANTS: Registry[Callable[[Scenario, Robot], Any]] = Registry("plant", "mmqp.plants")
-
-
-class Advance(NamedTuple):
-    """The state after one control period and what it cost.
-
-    Attributes:
-        q: (nq,) configuration at the end of the period.
-        v: (n,) velocity at the end of the period (measured at the next tick).
-        v_ref: (n,) the reference given to the velocity loops.
-        tau_m: (n_act,) mean motor torque over the period [N·m], or None.
-        bus_current: (n_act,) mean current drawn from the bus per servo [A], or None.
-        bus_power: Mean bus power over the period [W] (0 when not metered).
-        energy: Energy drawn since the start [J] (0 when not metered).
-    """
-
-    q: np.ndarray
-    v: np.ndarray
-    v_ref: np.ndarray
-    tau_m: np.ndarray | None
-    bus_current: np.ndarray | None
-    bus_power: float
-    energy: float
+__all__ = ["DynamicTracking", "PerfectTracking", "dynamic_tracking", "perfect_tracking"]
 
 
 class PerfectTracking:
@@ -70,6 +44,7 @@ class PerfectTracking:
 
     kind = "kinematic"
     metered = False
+    actuator_names: tuple[str, ...] = ()
 
     def __init__(self, robot: Robot, T0: float) -> None:
         self.robot = robot
@@ -152,13 +127,13 @@ class DynamicTracking:
         return self.meter.summary(distance)
 
 
-@PLANTS.register("dynamic")
 def dynamic_tracking(scenario: Scenario, robot: Robot) -> DynamicTracking:
     """Rigid-body dynamics, servo velocity loops, skid-steer ground forces and the energy meter."""
     from ..actuators.param_sets import parameter_table
     from ..energy.meter import EnergyMeter, EnergyModel
-    from . import Plant, PlantOptions
     from .compensation import Compensator, InputModel
+    from .options import PlantOptions
+    from .plant import Plant
 
     table = robot.actuators()
     if table is None:
@@ -189,7 +164,6 @@ def dynamic_tracking(scenario: Scenario, robot: Robot) -> DynamicTracking:
     return DynamicTracking(plant, compensator, meter, scenario.T0)
 
 
-@PLANTS.register("kinematic")
 def perfect_tracking(scenario: Scenario, robot: Robot) -> PerfectTracking:
     """Perfect velocity tracking: fast, not metered."""
     return PerfectTracking(robot, scenario.T0)

@@ -15,14 +15,11 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from ..limits.box import Bounds
 from ..registry import Registry
-from .base import DEFAULT_BACKEND, FALLBACKS, Bounds, Resolution, Resolver, Status
-
-if TYPE_CHECKING:
-    from ..robot.robot import Robot
-    from ..scenario import Scenario
+from .base import DEFAULT_BACKEND, FALLBACKS, Resolution, Resolver, Status
 
 __all__ = [
     "DEFAULT_BACKEND",
@@ -37,8 +34,10 @@ __all__ = [
     "WeightedQP",
 ]
 
-#: Resolvers by name: factory(scenario, robot) -> Resolver.
-RESOLVERS: Registry[Callable[[Scenario, Robot], Resolver]] = Registry("resolver", "mmqp.resolvers")
+#: Resolvers by name: factory(scenario, robot) -> Resolver. (The factory's arguments
+#: are not typed here: the Scenario checks its names against this registry, so naming
+#: its type would close a circle of imports.)
+RESOLVERS: Registry[Callable[..., Resolver]] = Registry("resolver", "mmqp.resolvers")
 RESOLVERS.register(
     "pinv",
     "mmqp.resolve.pseudoinverse:from_scenario",

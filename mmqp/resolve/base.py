@@ -9,26 +9,25 @@ swap one for the other.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from enum import Enum
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
-from ..errors import MmqpError, ParameterError
+from ..errors import MmqpError
+from ..limits.box import Bounds
 
 if TYPE_CHECKING:
     from ..limits.families import Limits
     from ..path.path import Path, PathSample
     from ..robot.robot import Robot
-    from ..secondary.objectives import Secondary
-    from ..speed.laws import SpeedLaw
+    from ..secondary.base import Secondary
+    from ..speed.base import SpeedLaw
 
 __all__ = [
     "DEFAULT_BACKEND",
     "FALLBACKS",
     "UNKNOWN_CODE",
-    "Bounds",
     "ControllerContext",
     "NoSolutionFound",
     "Resolution",
@@ -89,59 +88,6 @@ _CODES = {status: code for code, status in enumerate(Status)}
 
 #: The code logged for a status word that is not a :class:`Status`.
 UNKNOWN_CODE = -1
-
-
-@dataclass(frozen=True)
-class Bounds:
-    """Box bounds lb ≤ v ≤ ub on the controlled velocity.
-
-    Attributes:
-        lower: (n,) lower bounds (u [m/s], ω [rad/s], arm [rad/s]); may be −inf.
-        upper: (n,) upper bounds; lower ≤ upper element-wise.
-    """
-
-    lower: np.ndarray
-    upper: np.ndarray
-
-    def __post_init__(self) -> None:
-        lower = np.asarray(self.lower, dtype=float)
-        upper = np.asarray(self.upper, dtype=float)
-        if lower.shape != upper.shape or lower.ndim != 1:
-            raise ParameterError(
-                f"bounds must be two (n,) arrays of one shape; got {lower.shape} and {upper.shape}"
-            )
-        if np.any(np.isnan(lower)) or np.any(np.isnan(upper)) or np.any(lower > upper):
-            bad = int(np.flatnonzero(~(lower <= upper))[0])
-            lo, hi = float(lower[bad]), float(upper[bad])
-            raise ParameterError(
-                f"bound {bad} is empty or NaN: lower = {lo!r} > upper = {hi!r}; "
-                "every lower bound must be <= its upper bound"
-            )
-        object.__setattr__(self, "lower", lower)
-        object.__setattr__(self, "upper", upper)
-
-    @classmethod
-    def trusted(cls, lower: np.ndarray, upper: np.ndarray) -> Bounds:
-        """Wrap (n,) float arrays known to satisfy lower ≤ upper without NaN, unchecked.
-
-        For per-tick code that guarantees the invariant by construction (the
-        checks of ``__init__`` cost as much as deriving the bounds); tests check
-        such producers with the validating constructor.
-        """
-        bounds = object.__new__(cls)
-        object.__setattr__(bounds, "lower", lower)
-        object.__setattr__(bounds, "upper", upper)
-        return bounds
-
-    @classmethod
-    def symmetric(cls, limit: np.ndarray) -> Bounds:
-        """Return −limit ≤ v ≤ limit for a (n,) array of non-negative limits."""
-        limit = np.asarray(limit, dtype=float)
-        return cls(-limit, limit)
-
-    def violation(self, v: np.ndarray) -> float:
-        """Return the largest amount by which v (n,) leaves the box (0 inside)."""
-        return float(max(0.0, np.max(self.lower - v), np.max(v - self.upper)))
 
 
 class Resolution(NamedTuple):

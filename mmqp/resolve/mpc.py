@@ -63,7 +63,8 @@ import numpy as np
 
 from ..checks import check_choice, check_integer, check_number, reject
 from ..errors import ParameterError
-from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver, Status
+from ..limits.box import Bounds
+from .base import FALLBACKS, NoSolutionFound, Resolution, Resolver, Status
 from .mpc_model import Prediction, predict
 from .mpc_options import (
     DEFAULT_HORIZON,
@@ -80,7 +81,7 @@ if TYPE_CHECKING:
     from ..path.path import Path, PathSample
     from ..robot.robot import Robot
     from ..scenario import Scenario
-    from ..speed.laws import SpeedLaw
+    from ..speed.base import SpeedLaw
     from .base import ControllerContext
 
 __all__ = [

@@ -65,7 +65,8 @@ import numpy as np
 from ..checks import check_number
 from ..controller import DEFAULT_T0
 from ..errors import ConfigError, ParameterError
-from .base import DEFAULT_BACKEND, Bounds, Resolution, Status
+from ..limits.box import Bounds
+from .base import DEFAULT_BACKEND, Resolution, Status
 from .power_defaults import AUX_REGULARISATION, DEFAULT_V0_WEIGHT
 from .power_model import PowerModel, build_power_model
 from .qp import DEFAULT_SLACK_WEIGHT, SLACK_TOLERANCE, WeightedQP, tick_arrays

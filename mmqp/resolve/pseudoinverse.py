@@ -35,7 +35,8 @@ import numpy as np
 from scipy.linalg.lapack import dposv
 
 from ..checks import check_number, reject
-from .base import Bounds, Resolution, Resolver, Status
+from ..limits.box import Bounds
+from .base import Resolution, Resolver, Status
 
 if TYPE_CHECKING:
     from ..robot.robot import Robot

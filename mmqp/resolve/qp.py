@@ -63,6 +63,7 @@ import qpsolvers
 
 from ..checks import check_choice, check_flag, check_number, reject
 from ..errors import ParameterError
+from ..limits.box import Bounds
 from .backends import (
     BACKEND_ALIASES,
     BACKEND_SETTINGS,
@@ -75,7 +76,7 @@ from .backends import (
     resolve_backend,
     solve_with_qpsolvers,
 )
-from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver, Status
+from .base import FALLBACKS, NoSolutionFound, Resolution, Resolver, Status
 from .native import DAQP_EXITFLAGS, solve_daqp
 from .natives import solve_native
 from .pseudoinverse import PseudoInverse

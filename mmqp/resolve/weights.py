@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -74,12 +74,12 @@ from ..errors import ActuatorError
 
 if TYPE_CHECKING:
     from ..robot.robot import Robot
-    from ..scenario import Scenario
 
 __all__ = [
     "DEFAULT_PLATFORM_WEIGHT",
     "PLATFORM_ACTUATORS",
     "WEIGHTING_NAMES",
+    "WeightChoice",
     "energy_coefficient",
     "robot_actuators",
     "scenario_weights",
@@ -226,7 +226,26 @@ def weights(
     return _energy(robot, table)
 
 
-def scenario_weights(scenario: Scenario, robot: Robot) -> np.ndarray | None:
+class WeightChoice(Protocol):
+    """What :func:`scenario_weights` reads of a :class:`~mmqp.scenario.Scenario`.
+
+    (The Scenario is not named here: it reads :data:`WEIGHTING_NAMES` and
+    :data:`DEFAULT_PLATFORM_WEIGHT` from this module, so naming it would close a
+    circle of imports.)
+    """
+
+    @property
+    def weights(self) -> str:
+        """The weighting's name, one of :data:`WEIGHTING_NAMES`."""
+        ...
+
+    @property
+    def platform_weight(self) -> float:
+        """The cost ratio of platform to arm motion of the ``platform`` weighting."""
+        ...
+
+
+def scenario_weights(scenario: WeightChoice, robot: Robot) -> np.ndarray | None:
     """Return the weighting a scenario names for ``robot``, or None for W = I.
 
     None (rather than ones) lets the resolvers evaluate eq. (11) exactly.

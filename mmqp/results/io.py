@@ -1,4 +1,4 @@
-"""Saving and loading Runs, with atomic writes.
+"""Saving and loading Runs, with atomic writes (:mod:`mmqp.files.atomic`).
 
 A Run saved to a folder is three files:
 
@@ -16,7 +16,6 @@ folder by renames, so an interrupted save leaves the previous Run intact.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import dataclasses
 import json
@@ -26,7 +25,7 @@ import shutil
 import tempfile
 import zipfile
 import zlib
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from pathlib import Path as FilePath
 from tokenize import TokenError
 from typing import IO, Any
@@ -35,6 +34,7 @@ import numpy as np
 
 from ..energy.summary import EnergySummary
 from ..errors import RunFileError
+from ..files.atomic import atomic_write, write_json
 from ..files.outputs import check_output_folder
 from .columns import COLUMNS, RUN_ARRAYS, csv_table
 from .run import Run, RunSummary
@@ -43,10 +43,8 @@ from .ticklog import column_layout, iter_chunks
 __all__ = [
     "RUN_FORMAT",
     "RUN_FORMAT_VERSION",
-    "atomic_write",
     "load_run",
     "save_run",
-    "write_json",
 ]
 
 #: Identifies mmqp Run files.
@@ -76,41 +74,6 @@ CORRUPT_FILE_ERRORS = (
 REQUIRED_ENERGY_FIELDS = (
     "energy", "energy_regen_bound", "charge", "mean_current", "mean_power", "peak_power",
 )  # fmt: skip
-
-#: Permissions of a new file (a replaced file keeps its own).
-NEW_FILE_MODE = 0o644
-
-
-@contextlib.contextmanager
-def atomic_write(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[Any]]:
-    """Open a temporary file beside ``path``; on success move it onto ``path``.
-
-    Args:
-        path: Destination file.
-        mode: ``"w"`` (text, UTF-8) or ``"wb"`` (binary).
-    """
-    path = FilePath(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, path.stat().st_mode & 0o777 if path.exists() else NEW_FILE_MODE)
-        text: dict[str, Any] = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
-        with os.fdopen(fd, mode, **text) as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
-def write_json(path: str | os.PathLike[str], data: Any) -> None:
-    """Write ``data`` as indented JSON to ``path`` atomically."""
-    with atomic_write(path) as f:
-        json.dump(data, f, indent=2, sort_keys=False)
-        f.write("\n")
 
 
 def _header(run: Run) -> dict[str, Any]:

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MmqpError
-from .io import atomic_write
+from ..files.atomic import atomic_write
 from .run import Run
 
 __all__ = [

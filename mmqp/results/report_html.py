@@ -26,7 +26,7 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from ..errors import ParameterError
-from .io import atomic_write
+from ..files.atomic import atomic_write
 
 __all__ = [
     "PNG_SIGNATURE",

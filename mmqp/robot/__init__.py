@@ -2,7 +2,8 @@
 
 The package's modules, each one idea:
 
-* ``robot`` — :class:`Robot`, :class:`RobotSpec`, the built-in robots and :data:`ROBOTS`;
+* ``spec`` — :class:`RobotSpec`, the built-in robots and :data:`ROBOTS`;
+* ``robot`` — :class:`Robot`: the Pinocchio model, the unicycle map S, kinematics, limits;
 * ``file`` — robot files: a ``robot.toml`` beside a URDF;
 * ``model`` — the Pinocchio model of a spec, built in named steps;
 * ``urdf_check`` — checks of a URDF's physics that Pinocchio's parser does not make;
@@ -11,7 +12,7 @@ The package's modules, each one idea:
 * ``report`` — what ``mmqp robots --check`` reports about a robot.
 
 The names below are loaded lazily (PEP 562): ``from mmqp.robot import ROBOTS``
-imports :mod:`mmqp.robot.robot` and what it needs, nothing else.
+imports :mod:`mmqp.robot.spec` and what it needs, nothing else.
 """
 
 from __future__ import annotations
@@ -23,14 +24,13 @@ if TYPE_CHECKING:
     from .actuator_estimate import estimate_actuators
     from .file import open_robot, read_robot_file, robot_from_meta, robot_meta
     from .report import RobotReport, check_robot_file, robot_report
-    from .robot import (
+    from .robot import Dynamics, Robot, load_robot
+    from .spec import (
         ROBOT_NAMES,
         ROBOTS,
         TIAGO_ARM_JOINTS,
         TIAGO_LOCKED,
-        Robot,
         RobotSpec,
-        load_robot,
         paper_robot_spec,
         robot_names,
         robot_spec,
@@ -45,6 +45,7 @@ __all__ = [
     "TIAGO_ARM_JOINTS",
     "TIAGO_LOCKED",
     "Chassis",
+    "Dynamics",
     "Robot",
     "RobotReport",
     "RobotSpec",
@@ -67,28 +68,29 @@ __all__ = [
 
 #: Public name -> the submodule that defines it.
 _SOURCES = {
-    "ROBOTS": "robot",
-    "ROBOT_NAMES": "robot",
-    "TIAGO_ARM_JOINTS": "robot",
-    "TIAGO_LOCKED": "robot",
+    "ROBOTS": "spec",
+    "ROBOT_NAMES": "spec",
+    "TIAGO_ARM_JOINTS": "spec",
+    "TIAGO_LOCKED": "spec",
     "Chassis": "urdf_mount",
+    "Dynamics": "robot",
     "Robot": "robot",
     "RobotReport": "report",
-    "RobotSpec": "robot",
+    "RobotSpec": "spec",
     "check_robot_file": "report",
     "check_urdf": "urdf_check",
     "estimate_actuators": "actuator_estimate",
     "load_robot": "robot",
     "mounted_urdf": "urdf_mount",
     "open_robot": "file",
-    "paper_robot_spec": "robot",
+    "paper_robot_spec": "spec",
     "read_robot_file": "file",
     "robot_from_meta": "file",
     "robot_meta": "file",
-    "robot_names": "robot",
+    "robot_names": "spec",
     "robot_report": "report",
-    "robot_spec": "robot",
-    "tiago_spec": "robot",
+    "robot_spec": "spec",
+    "tiago_spec": "spec",
     "urdf_problems": "urdf_check",
 }
 

@@ -44,7 +44,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -59,7 +59,7 @@ from ..actuators.table import (
 from ..errors import ActuatorError
 
 if TYPE_CHECKING:
-    from .robot import Robot
+    from .spec import RobotSpec
 
 __all__ = [
     "ABSOLUTE_RANGES",
@@ -73,6 +73,7 @@ __all__ = [
     "ROLLING_RESISTANCE",
     "SPEED_MARGIN",
     "ActuatorEstimate",
+    "BuiltRobot",
     "estimate_actuators",
     "estimate_servo",
 ]
@@ -202,7 +203,40 @@ def estimate_servo(
     return dataclasses.replace(servo, speed_limit=servo.no_load_speed(voltage)), model
 
 
-def _arm_servos(robot: Robot) -> list[tuple[ActuatorSpec, str]]:
+class BuiltRobot(Protocol):
+    """What the estimate reads of a :class:`~mmqp.robot.robot.Robot`.
+
+    (The Robot is not named here: it calls :func:`estimate_actuators` when its spec
+    asks for estimated actuators, so naming it would close a circle of imports.)
+    """
+
+    @property
+    def spec(self) -> RobotSpec:
+        """The spec the robot was built from (its base's geometry and limits)."""
+        ...
+
+    @property
+    def model(self) -> Any:
+        """The Pinocchio model (its inertias give the robot's mass)."""
+        ...
+
+    @property
+    def arm_joint_names(self) -> tuple[str, ...]:
+        """The controlled arm joints, in the order of v[2:]."""
+        ...
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """(n − 2,) arm joint effort limits [N·m or N] from the URDF."""
+        ...
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """(n,) largest |v_i|: u [m/s], ω [rad/s], arm [rad/s or m/s]."""
+        ...
+
+
+def _arm_servos(robot: BuiltRobot) -> list[tuple[ActuatorSpec, str]]:
     out = []
     for k, joint in enumerate(robot.arm_joint_names):
         torque, speed = float(robot.effort_limit[k]), float(robot.velocity_limit[2 + k])
@@ -215,7 +249,7 @@ def _arm_servos(robot: Robot) -> list[tuple[ActuatorSpec, str]]:
     return out
 
 
-def estimate_actuators(robot: Robot) -> ActuatorEstimate:
+def estimate_actuators(robot: BuiltRobot) -> ActuatorEstimate:
     """Estimate the actuator table of ``robot`` from its URDF (see the module).
 
     Args:

@@ -45,7 +45,8 @@ from ..checks import check_choice, check_number, check_string, reject
 from ..errors import RobotModelError
 from .actuator_estimate import estimate_actuators
 from .model import ESTIMATED
-from .robot import Robot, RobotSpec, _example_robot_data_dir, load_robot
+from .robot import Robot, load_robot
+from .spec import RobotSpec, _example_robot_data_dir
 from .urdf_mount import Chassis
 
 if sys.version_info >= (3, 11):

@@ -34,7 +34,7 @@ from .urdf_check import check_urdf
 from .urdf_mount import mounted_urdf
 
 if TYPE_CHECKING:
-    from .robot import RobotSpec
+    from .spec import RobotSpec
 
 __all__ = [
     "ESTIMATED",

@@ -2,11 +2,12 @@
 
 The package's modules, each one idea:
 
-* ``objectives`` — the objectives, the q_dm posture search and :data:`SECONDARIES`;
+* ``base`` — :class:`Secondary`, the interface, and :data:`SECONDARIES`, the registry;
+* ``objectives`` — the paper's eq. (13), the manipulability gradient, none; the q_dm search;
 * ``posture_cache`` — a disk cache of searched postures, shared by processes and runs.
 
 The names below are loaded lazily (PEP 562): ``from mmqp.secondary import SECONDARIES``
-imports :mod:`mmqp.secondary.objectives` and what it needs, nothing else.
+imports :mod:`mmqp.secondary.base` and what it needs, nothing else.
 """
 
 from __future__ import annotations
@@ -15,12 +16,11 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from .base import SECONDARIES, Secondary
     from .objectives import (
-        SECONDARIES,
         ManipulabilityGradient,
         NoSecondary,
         PaperSecondary,
-        Secondary,
         max_manipulability_posture,
         search_posture,
     )
@@ -39,11 +39,11 @@ __all__ = [
 
 #: Public name -> the submodule that defines it.
 _SOURCES = {
-    "SECONDARIES": "objectives",
+    "SECONDARIES": "base",
     "ManipulabilityGradient": "objectives",
     "NoSecondary": "objectives",
     "PaperSecondary": "objectives",
-    "Secondary": "objectives",
+    "Secondary": "base",
     "cached_posture": "posture_cache",
     "max_manipulability_posture": "objectives",
     "search_posture": "objectives",

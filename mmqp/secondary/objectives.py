@@ -26,17 +26,15 @@ that maximises the arm's positional manipulability w_arm = sqrt(det(J_a J_aᵀ))
 alone is used because the platform's columns would reward a stretched,
 singular arm (the base's yaw column grows with the reach).
 
-Objectives are looked up by name in :data:`SECONDARIES`; a registered factory
-takes ``(scenario, robot, path)`` and returns a :class:`Secondary`. Other
-packages add objectives through the entry-point group ``mmqp.secondaries``.
+:mod:`mmqp.secondary.base` has the interface, :class:`~mmqp.secondary.base.Secondary`,
+and the registry, :data:`~mmqp.secondary.base.SECONDARIES`, that names these three
+(:func:`make_paper`, :func:`make_gradient`, :func:`make_none` are their factories).
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import TYPE_CHECKING
@@ -45,7 +43,7 @@ import numpy as np
 
 from ..checks import check_number, reject
 from ..errors import UnreachablePathError
-from ..registry import Registry
+from .base import Secondary
 from .posture_cache import cached_posture
 
 if TYPE_CHECKING:
@@ -54,12 +52,13 @@ if TYPE_CHECKING:
     from ..scenario import Scenario
 
 __all__ = [
-    "SECONDARIES",
     "SECONDARY_NAMES",
     "ManipulabilityGradient",
     "NoSecondary",
     "PaperSecondary",
-    "Secondary",
+    "make_gradient",
+    "make_none",
+    "make_paper",
     "manipulability_gradient",
     "max_manipulability_posture",
     "search_posture",
@@ -69,11 +68,6 @@ logger = logging.getLogger(__name__)
 
 #: The objectives this package ships.
 SECONDARY_NAMES = ("paper", "gradient", "none")
-
-#: Secondary objectives by name: factory(scenario, robot, path) -> Secondary.
-SECONDARIES: Registry[Callable[[Scenario, Robot, Path], Secondary]] = Registry(
-    "secondary objective", "mmqp.secondaries"
-)
 
 #: Finite-difference step of the manipulability gradient [rad or m].
 GRADIENT_STEP = 1e-6
@@ -110,24 +104,6 @@ _SEARCH_SETTINGS = MappingProxyType(
         "height_tolerance": HEIGHT_TOLERANCE,
     }
 )
-
-
-class Secondary(ABC):
-    """A secondary velocity v0 for the null space of the task."""
-
-    def start_posture(self) -> np.ndarray | None:
-        """Return the arm posture (n_arm,) [rad] a run starts from, or None for the default.
-
-        The default (None) is the posture of maximum manipulability at the
-        height of the path's first point.
-        """
-        return None
-
-    @abstractmethod
-    def __call__(
-        self, robot: Robot, q: np.ndarray, J: np.ndarray, sample: PathSample
-    ) -> np.ndarray:
-        """Return v0 (n,) at configuration q (nq,), Jacobian J (3, n) and path sample."""
 
 
 @dataclass(frozen=True)
@@ -364,20 +340,17 @@ def search_posture(robot: Robot, height: float, seed: int = 0) -> np.ndarray:
     return best
 
 
-@SECONDARIES.register("paper")
-def _paper(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
+def make_paper(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
     """Eq. (13): favour arm motion and the posture of maximum manipulability."""
     q_dm = max_manipulability_posture(robot, float(np.mean(path.points[:, 2])))
     return PaperSecondary(q_dm=q_dm, u_max=scenario.v_max, k_u=scenario.k)
 
 
-@SECONDARIES.register("gradient")
-def _gradient(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
+def make_gradient(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
     """The gradient of the arm's manipulability."""
     return ManipulabilityGradient()
 
 
-@SECONDARIES.register("none")
-def _none(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
+def make_none(scenario: Scenario, robot: Robot, path: Path) -> Secondary:
     """v0 = 0: the plain minimum-norm law."""
     return NoSecondary()

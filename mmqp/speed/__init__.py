@@ -2,13 +2,14 @@
 
 The package's modules, each one idea:
 
-* ``laws`` — :class:`SpeedLaw`, constant and ROC, and :data:`SPEED_LAWS`;
+* ``base`` — :class:`SpeedLaw`, the interface, and :data:`SPEED_LAWS`, the registry;
+* ``laws`` — the constant and ROC laws;
 * ``energy`` — the laws ``energy`` and ``energy-online`` (a package).
 
 The energy law and its online variant are in :mod:`mmqp.speed.energy`.
 
 The names below are loaded lazily (PEP 562): ``from mmqp.speed import SPEED_LAWS``
-imports :mod:`mmqp.speed.laws` and what it needs, nothing else.
+imports :mod:`mmqp.speed.base` and what it needs, nothing else.
 """
 
 from __future__ import annotations
@@ -17,14 +18,8 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .laws import (
-        SPEED_LAW_NAMES,
-        SPEED_LAWS,
-        ConstantSpeed,
-        CurvatureSpeed,
-        SpeedLaw,
-        make_speed_law,
-    )
+    from .base import SPEED_LAWS, SpeedLaw
+    from .laws import SPEED_LAW_NAMES, ConstantSpeed, CurvatureSpeed, make_speed_law
 
 __all__ = [
     "SPEED_LAWS",
@@ -37,11 +32,11 @@ __all__ = [
 
 #: Public name -> the submodule that defines it.
 _SOURCES = {
-    "SPEED_LAWS": "laws",
+    "SPEED_LAWS": "base",
     "SPEED_LAW_NAMES": "laws",
     "ConstantSpeed": "laws",
     "CurvatureSpeed": "laws",
-    "SpeedLaw": "laws",
+    "SpeedLaw": "base",
     "make_speed_law": "laws",
 }
 

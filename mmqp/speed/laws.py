@@ -1,7 +1,8 @@
-"""Desired-speed laws: how fast the end effector should move along the path.
+"""The speed laws this package ships: constant and the paper's ROC law.
 
 The kinematic reference of eq. (6)–(7) feeds forward ``v_d · t̂``, the desired
-speed along the unit tangent of the path at the nearest point. Two laws ship:
+speed along the unit tangent of the path at the nearest point. Two laws ship
+here:
 
 * :class:`ConstantSpeed`: v_d = v_max.
 * :class:`CurvatureSpeed`: the paper's law of §4.1.2, v_d = v_max / (1 + k·tanh Γ),
@@ -10,60 +11,35 @@ speed along the unit tangent of the path at the nearest point. Two laws ship:
   down where the path bends.
 
 Two more, ``energy`` (:mod:`mmqp.speed.energy.law`) and its online variant
-``energy-online`` (:mod:`mmqp.speed.energy.online`), are registered by name
-only, so that they are imported when first used.
-
-Laws are looked up by name in :data:`SPEED_LAWS`; a registered factory takes
-the :class:`~mmqp.scenario.Scenario` and returns a :class:`SpeedLaw`. Other
-packages add laws through the entry-point group ``mmqp.speed_laws``.
+``energy-online`` (:mod:`mmqp.speed.energy.online`), are in
+:mod:`mmqp.speed.energy`. :mod:`mmqp.speed.base` has the interface and the
+registry, :data:`~mmqp.speed.base.SPEED_LAWS`, that names all four
+(:func:`make_constant_law`, :func:`make_roc_law` are the factories of these two).
 """
 
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from ..checks import check_choice, check_number
-from ..registry import Registry
+from .base import SpeedLaw
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
 
 __all__ = [
-    "SPEED_LAWS",
     "SPEED_LAW_NAMES",
     "ConstantSpeed",
     "CurvatureSpeed",
-    "SpeedLaw",
+    "make_constant_law",
+    "make_roc_law",
     "make_speed_law",
 ]
 
 #: The laws this package ships (accepted by :func:`make_speed_law`).
 SPEED_LAW_NAMES = ("constant", "roc")
-
-#: Speed laws by name: factory(scenario) -> SpeedLaw.
-SPEED_LAWS: Registry[Callable[[Scenario], SpeedLaw]] = Registry("speed law", "mmqp.speed_laws")
-
-
-class SpeedLaw(ABC):
-    """A desired end-effector speed as a function of the path curvature."""
-
-    v_max: float
-
-    @abstractmethod
-    def __call__(self, curvature: float) -> float:
-        """Return the desired speed v_d [m/s] at a point of curvature Γ [1/m]."""
-
-    def at(self, s: float, curvature: float) -> float:
-        """Return v_d [m/s] at progress s [m] along the path and curvature Γ [1/m].
-
-        Laws of the curvature only (the default) ignore s; a law precomputed
-        along the path (``energy``) reads its profile at s.
-        """
-        return self(curvature)
 
 
 @dataclass(frozen=True)
@@ -118,28 +94,11 @@ def make_speed_law(name: str, v_max: float, k: float = 1.0) -> SpeedLaw:
     return CurvatureSpeed(v_max, k)
 
 
-@SPEED_LAWS.register("constant")
-def _constant(scenario: Scenario) -> SpeedLaw:
+def make_constant_law(scenario: Scenario) -> SpeedLaw:
     """v_max everywhere."""
     return ConstantSpeed(scenario.v_max)
 
 
-@SPEED_LAWS.register("roc")
-def _roc(scenario: Scenario) -> SpeedLaw:
+def make_roc_law(scenario: Scenario) -> SpeedLaw:
     """v_max/(1 + k tanh(curvature)): the paper's law, slower in curves."""
     return CurvatureSpeed(scenario.v_max, scenario.k)
-
-
-SPEED_LAWS.register(
-    "energy",
-    "mmqp.speed.energy.law:make_energy_law",
-    doc="the profile along the path minimising the identified energy, within v_max, "
-    "the wheels' limits in curves and an acceleration limit (docs/energy-law.md)",
-)
-SPEED_LAWS.register(
-    "energy-online",
-    "mmqp.speed.energy.online:make_online_law",
-    doc="the energy law whose power model is re-identified from the meter as it runs "
-    "(recursive least squares, forgetting), re-planned ahead when it moves "
-    "(docs/energy-law.md#online-identification)",
-)

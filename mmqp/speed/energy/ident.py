@@ -39,9 +39,9 @@ import numpy as np
 import pinocchio as pin
 
 from ...errors import MmqpError
+from ...files.atomic import atomic_write
 from ...files.cache import cache_folder as shared_cache_folder
 from ...path.path import Path
-from ...results.io import atomic_write
 from ...robot.file import robot_meta
 from .error import (
     ErrorFit,

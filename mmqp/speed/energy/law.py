@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..laws import SpeedLaw
+from ..base import SpeedLaw
 from .budget import budget_cap
 from .error import ErrorFit
 from .ident import identify_all

@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import ParameterError
-from ..laws import SpeedLaw
+from ..base import SpeedLaw
 from .ident import identify_all
 from .law import DEFAULT_ACCEL, EnergySpeed, curve_caps, energy_law, platform_curvature
 from .model import FIT_TERMS, PowerModel

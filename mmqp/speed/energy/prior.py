@@ -35,9 +35,9 @@ import pinocchio as pin
 from ...actuators.param_sets import parameter_table
 from ...actuators.table import DRIVE_ROLES, ActuatorTable
 from ...errors import ConfigError
-from ...scenario import ONLINE_PRIORS, PRIOR_PLANT
 from .ident import cached_fit, identify
 from .model import PowerModel
+from .options import ONLINE_PRIORS, PRIOR_PLANT
 
 if TYPE_CHECKING:
     from ...robot.robot import Robot
@@ -47,7 +47,7 @@ __all__ = ["GRAVITY", "PRIOR_SOURCES", "Prior", "prior_model", "table_model"]
 
 logger = logging.getLogger(__name__)
 
-#: Accepted values of the ``online_prior`` option (declared with it in :mod:`mmqp.scenario`).
+#: Accepted values of the ``online_prior`` option.
 PRIOR_SOURCES = ONLINE_PRIORS
 
 #: Standard gravity [m/s²].

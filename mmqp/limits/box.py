@@ -1,30 +1,87 @@
-"""One pass over the three bound families, written in place into given arrays.
+"""The tick's box on v: :class:`Bounds`, and :class:`TickBounds`, which fills it in place.
 
-:class:`TickBounds` is :meth:`mmqp.limits.Limits.bounds` prepared once for one
+:class:`Bounds` is the box lower ≤ v ≤ upper a resolver keeps the command in
+(:meth:`mmqp.limits.families.Limits.bounds` derives it every tick).
+
+:class:`TickBounds` is :meth:`mmqp.limits.families.Limits.bounds` prepared once for one
 robot and one control period: the velocity box, the arm's joint ranges divided
 by T0 and the acceleration steps a_max·T0 are kept in an (n, 4) table, and
 :meth:`TickBounds.fill` intersects the families of one tick in a single compiled
 loop over the n components, writing lower and upper straight into the caller's
 (n,) arrays (e.g. the box of a QP workspace: no intermediate arrays). The rules
 (position widened to contain 0, acceleration yielding to the other two) are the
-module docstring of :mod:`mmqp.limits`; :func:`mmqp.limits.kernel.fill_bounds`
+module docstring of :mod:`mmqp.limits.families`; :func:`mmqp.limits.kernel.fill_bounds`
 implements them, for :meth:`TickBounds.fill` and so for
-:meth:`~mmqp.limits.Limits.bounds` too (tests check its floats against the
+:meth:`~mmqp.limits.families.Limits.bounds` too (tests check its floats against the
 rules written out in NumPy).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["PLATFORM", "TickBounds"]
+__all__ = ["PLATFORM", "Bounds", "TickBounds"]
 
 #: Components of v before the arm joints: the platform's u and ω (no position range).
 PLATFORM = 2
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Box bounds lb ≤ v ≤ ub on the controlled velocity.
+
+    Attributes:
+        lower: (n,) lower bounds (u [m/s], ω [rad/s], arm [rad/s]); may be −inf.
+        upper: (n,) upper bounds; lower ≤ upper element-wise.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def __post_init__(self) -> None:
+        lower = np.asarray(self.lower, dtype=float)
+        upper = np.asarray(self.upper, dtype=float)
+        if lower.shape != upper.shape or lower.ndim != 1:
+            raise ParameterError(
+                f"bounds must be two (n,) arrays of one shape; got {lower.shape} and {upper.shape}"
+            )
+        if np.any(np.isnan(lower)) or np.any(np.isnan(upper)) or np.any(lower > upper):
+            bad = int(np.flatnonzero(~(lower <= upper))[0])
+            lo, hi = float(lower[bad]), float(upper[bad])
+            raise ParameterError(
+                f"bound {bad} is empty or NaN: lower = {lo!r} > upper = {hi!r}; "
+                "every lower bound must be <= its upper bound"
+            )
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+
+    @classmethod
+    def trusted(cls, lower: np.ndarray, upper: np.ndarray) -> Bounds:
+        """Wrap (n,) float arrays known to satisfy lower ≤ upper without NaN, unchecked.
+
+        For per-tick code that guarantees the invariant by construction (the
+        checks of ``__init__`` cost as much as deriving the bounds); tests check
+        such producers with the validating constructor.
+        """
+        bounds = object.__new__(cls)
+        object.__setattr__(bounds, "lower", lower)
+        object.__setattr__(bounds, "upper", upper)
+        return bounds
+
+    @classmethod
+    def symmetric(cls, limit: np.ndarray) -> Bounds:
+        """Return −limit ≤ v ≤ limit for a (n,) array of non-negative limits."""
+        limit = np.asarray(limit, dtype=float)
+        return cls(-limit, limit)
+
+    def violation(self, v: np.ndarray) -> float:
+        """Return the largest amount by which v (n,) leaves the box (0 inside)."""
+        return float(max(0.0, np.max(self.lower - v), np.max(v - self.upper)))
 
 
 def _finite(values: list[float]) -> bool:
