@@ -28,7 +28,7 @@ from .limits.box import Bounds
 from .resolve import Resolver
 
 if TYPE_CHECKING:
-    from .limits.box import TickBounds
+    from .limits.box import TickLimits
     from .limits.families import Limits
     from .path.nearest import GlobalSearch
     from .path.path import Path, PathSample
@@ -210,7 +210,7 @@ class KinematicController:
         self.limits = limits
         self.ahead = float(ahead)
         self.behind = float(behind)
-        self._fill: tuple[Limits, float, TickBounds] | None = None  # limits prepared for T0
+        self._fill: tuple[Limits, float, TickLimits] | None = None  # limits prepared for T0
         self.lost = float(lost)
         self._global: GlobalSearch | None = None  # built on the first re-search
         resolver.bind(self)  # the resolver hooks (mmqp.resolve.base): observe only if overridden

@@ -40,7 +40,7 @@ from mmqp.experiments.compare_savings import (
 from mmqp.results.io import load_run, save_run
 from mmqp.results.report_html import PNG_SIGNATURE
 from mmqp.speed.energy.ident import cache_key
-from mmqp.speed.energy.model import PowerModel
+from mmqp.speed.energy.model import SpeedPowerModel
 
 PATH = "circle"
 DISTANCE = 1.0
@@ -49,7 +49,7 @@ VARIANTS = ("pinv", "qp-energy")
 
 #: The energy law's power model for these tests: the fit quoted in issue 12
 #: (P = 44.9 + 122.4 v + 90.5 v² W), cached so that no identification runs here.
-MODEL = PowerModel(p0=44.9, c1=122.4, c2=90.5, mass=60.0)
+MODEL = SpeedPowerModel(p0=44.9, c1=122.4, c2=90.5, mass=60.0)
 
 
 @pytest.fixture(scope="module")

@@ -20,17 +20,17 @@ from mmqp.speed.energy.ident import cache_key
 from mmqp.speed.energy.law import curve_caps, energy_law, platform_curvature
 from mmqp.speed.energy.model import (
     IdentificationError,
-    PowerModel,
     PowerSample,
+    SpeedPowerModel,
     fit_power_model,
 )
 from mmqp.speed.energy.profile import DEFAULT_SPEED_STEPS, MIN_SPEED, optimal_profile
 
 # The coefficients measured on the paper robot (issue 12), before the new ground default.
-KNOWN = PowerModel(p0=44.9, c1=122.4, c2=90.5, d1=30.0, d2=15.0)
+KNOWN = SpeedPowerModel(p0=44.9, c1=122.4, c2=90.5, d1=30.0, d2=15.0)
 
 
-def _samples(model: PowerModel, noise: float, seed: int) -> list[PowerSample]:
+def _samples(model: SpeedPowerModel, noise: float, seed: int) -> list[PowerSample]:
     rng = np.random.default_rng(seed)
     out = []
     for g in (0.0, 0.5, 0.8):
@@ -65,14 +65,14 @@ def test_fit_without_excitation_is_one_clear_error():
         fit_power_model([PowerSample(0.0, 0.0, 1.0)] * 6)
 
 
-def _straight(length: float, cap: float, model: PowerModel, a_max: float = 0.5):
+def _straight(length: float, cap: float, model: SpeedPowerModel, a_max: float = 0.5):
     s = np.array([0.0, length])
     return optimal_profile(model, s, np.zeros(2), np.full(2, cap), a_max=a_max)
 
 
 @pytest.mark.parametrize("cap", [1.5, 0.5])
 def test_straight_line_reaches_the_analytic_optimum(cap):
-    model = PowerModel(p0=44.9, c1=122.4, c2=90.5)
+    model = SpeedPowerModel(p0=44.9, c1=122.4, c2=90.5)
     best = math.sqrt(model.p0 / model.c2)  # 0.704 m/s
     profile = _straight(20.0, cap, model)
     grid_step = (cap - MIN_SPEED) / (DEFAULT_SPEED_STEPS - 1)
@@ -82,7 +82,7 @@ def test_straight_line_reaches_the_analytic_optimum(cap):
 
 
 def test_turning_loss_lowers_the_cruise_speed():
-    model = PowerModel(p0=40.0, c1=100.0, c2=80.0, d2=60.0)
+    model = SpeedPowerModel(p0=40.0, c1=100.0, c2=80.0, d2=60.0)
     assert model.cruise_speed(1.0) == pytest.approx(math.sqrt(40.0 / 140.0))
     s = np.array([0.0, 30.0])
     profile = optimal_profile(model, s, np.full(2, 1.0), np.full(2, 2.0), a_max=1.0)
@@ -96,7 +96,7 @@ def test_profile_obeys_caps_and_acceleration_and_beats_constant(seed, a_max):
     s = np.linspace(0.0, 6.0, 25)
     curvature = np.abs(rng.normal(0.0, 1.0, s.size))
     cap = rng.uniform(0.2, 0.9, s.size)
-    model = PowerModel(p0=45.0, c1=120.0, c2=90.0, d1=20.0, d2=30.0, mass=60.0)
+    model = SpeedPowerModel(p0=45.0, c1=120.0, c2=90.0, d1=20.0, d2=30.0, mass=60.0)
     p = optimal_profile(model, s, curvature, cap, a_max=a_max, step=0.1, speed_steps=24)
     assert np.all(p.v <= p.cap + 1e-12)
     ds = p.s[1] - p.s[0]
@@ -111,7 +111,7 @@ def test_profile_obeys_caps_and_acceleration_and_beats_constant(seed, a_max):
 
 
 def test_closed_profile_is_continuous_round_the_lap():
-    model = PowerModel(p0=45.0, c1=120.0, c2=90.0, d2=200.0, mass=60.0)
+    model = SpeedPowerModel(p0=45.0, c1=120.0, c2=90.0, d2=200.0, mass=60.0)
     s = np.linspace(0.0, 10.0, 101)
     curvature = np.where((s > 4.0) & (s < 5.0), 2.0, 0.0)
     p = optimal_profile(model, s, curvature, np.full(s.size, 1.0), a_max=0.2, closed=True)
@@ -122,7 +122,7 @@ def test_closed_profile_is_continuous_round_the_lap():
 
 
 def test_infeasible_profile_is_a_parameter_error():
-    model = PowerModel(p0=45.0, c1=120.0, c2=90.0)
+    model = SpeedPowerModel(p0=45.0, c1=120.0, c2=90.0)
     with pytest.raises(ParameterError, match="is not accepted"):
         optimal_profile(model, np.array([0.0, 1.0]), np.zeros(2), np.full(2, 0.001), a_max=1.0)
 
@@ -137,7 +137,7 @@ def test_curve_caps_follow_the_outer_wheel(paper, caplog):
 
 
 def test_law_reads_the_profile_at_progress(paper):
-    model = PowerModel(p0=45.0, c1=120.0, c2=90.0, d2=100.0, mass=60.0)
+    model = SpeedPowerModel(p0=45.0, c1=120.0, c2=90.0, d2=100.0, mass=60.0)
     circle = np.linspace(0, 2 * np.pi, 300, endpoint=False)
     pts = np.column_stack((3 + 2 * np.cos(circle), 3 + np.sin(circle), np.full(300, 0.6)))
     path = Path(pts, closed=True)
@@ -175,7 +175,7 @@ def test_dynamic_run_with_a_cached_model_completes(tmp_path, monkeypatch, paper)
     scenario = Scenario(speed_law="energy", distance=3.0, v_max=0.5)
     folder = tmp_path / "cache" / "energy-law"
     folder.mkdir(parents=True)
-    model = PowerModel(p0=10.0, c1=120.0, c2=90.0, mass=60.0)  # cruise at 1/3 m/s
+    model = SpeedPowerModel(p0=10.0, c1=120.0, c2=90.0, mass=60.0)  # cruise at 1/3 m/s
     still = {"e0": 0.0, "e1": 0.0, "e2": 0.0, "e3": 0.0}  # no error: the budget never binds
     error = {"rms": still, "max": still, "rms_residual": 0.0, "max_residual": 0.0, "samples": 0}
     record = {

@@ -26,12 +26,12 @@ from mmqp.speed.energy.error import (
 )
 from mmqp.speed.energy.ident import cache_key, identify_all
 from mmqp.speed.energy.law import energy_law, platform_curvature
-from mmqp.speed.energy.model import IdentificationError, PowerModel
+from mmqp.speed.energy.model import IdentificationError, SpeedPowerModel
 
 # Coefficients of the order identified on the paper robot (docs/energy-law.md).
 KNOWN = ErrorModel(e0=2e-5, e1=1e-4, e2=3e-3, e3=6e-5)
 FIT = ErrorFit(KNOWN, KNOWN, 5e-5, 1e-4, 20)
-POWER = PowerModel(p0=43.7, c1=64.6, c2=134.7, d1=10.3, d2=-5.6, mass=23.4)
+POWER = SpeedPowerModel(p0=43.7, c1=64.6, c2=134.7, d1=10.3, d2=-5.6, mass=23.4)
 
 
 def _samples(model: ErrorModel, noise: float, seed: int) -> list[ErrorSample]:

@@ -16,16 +16,16 @@ from mmqp.path import Path
 from mmqp.scenario import Scenario
 from mmqp.speed import SPEED_LAWS
 from mmqp.speed.energy.law import energy_law
-from mmqp.speed.energy.model import FIT_TERMS, PowerModel
+from mmqp.speed.energy.model import FIT_TERMS, SpeedPowerModel
 from mmqp.speed.energy.online import OnlineEnergySpeed, prior_std, regressors
 from mmqp.speed.energy.prior import Prior, table_model
 from mmqp.speed.energy.profile import optimal_profile
 from mmqp.speed.energy.rls import RecursiveFit
 
-KNOWN = PowerModel(p0=44.9, c1=122.4, c2=90.5, d1=30.0, d2=15.0)
+KNOWN = SpeedPowerModel(p0=44.9, c1=122.4, c2=90.5, d1=30.0, d2=15.0)
 
 
-def _theta(model: PowerModel) -> np.ndarray:
+def _theta(model: SpeedPowerModel) -> np.ndarray:
     return np.array([getattr(model, name) for name in FIT_TERMS])
 
 
@@ -37,7 +37,9 @@ def _excited(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _fit(prior: np.ndarray, forgetting: float, noise: float = 0.5) -> RecursiveFit:
-    return RecursiveFit(prior, prior_std(PowerModel(*prior)), forgetting=forgetting, noise=noise)
+    return RecursiveFit(
+        prior, prior_std(SpeedPowerModel(*prior)), forgetting=forgetting, noise=noise
+    )
 
 
 def test_rls_converges_to_the_true_coefficients():
@@ -126,7 +128,7 @@ def test_rls_rejects_bad_settings_in_one_line():
 
 
 def test_profile_can_start_at_a_given_speed():
-    model = PowerModel(p0=44.9, c1=122.4, c2=90.5)
+    model = SpeedPowerModel(p0=44.9, c1=122.4, c2=90.5)
     s = np.array([0.0, 6.0])
     profile = optimal_profile(model, s, np.zeros(2), np.full(2, 1.0), a_max=0.25, v_start=0.2)
     assert abs(profile.v[0] - 0.2) < 0.01
@@ -163,7 +165,7 @@ def test_law_on_a_straight_line_logs_the_missing_excitation_once(paper, caplog):
     path = _line(40.0)
     base = energy_law(KNOWN, paper, path, 0.73)
     law = OnlineEnergySpeed(base, Prior(KNOWN, "table", "default"), paper, path, 0.95)
-    plant = PowerModel(KNOWN.p0 - 25.0, KNOWN.c1, KNOWN.c2)
+    plant = SpeedPowerModel(KNOWN.p0 - 25.0, KNOWN.c1, KNOWN.c2)
     rng = np.random.default_rng(4)
     s, v = 0.0, 0.45
     with caplog.at_level(logging.INFO, logger="mmqp.speed.energy.online"):
@@ -243,7 +245,7 @@ def test_run_adapts_toward_the_plants_own_identification(paper):
     gap_before = np.linalg.norm(excited @ ((prior - own) / std))
     assert np.linalg.norm(excited @ ((final - own) / std)) < 0.5 * gap_before
     # Where the run drove (0.5-0.6 m/s), the modelled power moved to the plant's.
-    truth = PowerModel(*own)
+    truth = SpeedPowerModel(*own)
     v = np.linspace(0.5, 0.6, 5)
     before = np.abs(law.prior.model.power(v, 0.3) - truth.power(v, 0.3)).max()
     after = np.abs(law.model.power(v, 0.3) - truth.power(v, 0.3)).max()

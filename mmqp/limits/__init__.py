@@ -18,7 +18,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .box import Bounds, TickBounds
+    from .box import Bounds, TickLimits
     from .families import DEFAULT_FAMILIES, LIMIT_FAMILIES, Limits, default_accel_limit
 
 __all__ = [
@@ -26,7 +26,7 @@ __all__ = [
     "LIMIT_FAMILIES",
     "Bounds",
     "Limits",
-    "TickBounds",
+    "TickLimits",
     "default_accel_limit",
 ]
 
@@ -36,7 +36,7 @@ _SOURCES = {
     "LIMIT_FAMILIES": "families",
     "Bounds": "box",
     "Limits": "families",
-    "TickBounds": "box",
+    "TickLimits": "box",
     "default_accel_limit": "families",
 }
 

@@ -1,17 +1,17 @@
-"""The tick's box on v: :class:`Bounds`, and :class:`TickBounds`, which fills it in place.
+"""The tick's box on v: :class:`Bounds`, and :class:`TickLimits`, which fills it in place.
 
 :class:`Bounds` is the box lower ≤ v ≤ upper a resolver keeps the command in
 (:meth:`mmqp.limits.families.Limits.bounds` derives it every tick).
 
-:class:`TickBounds` is :meth:`mmqp.limits.families.Limits.bounds` prepared once for one
+:class:`TickLimits` is :meth:`mmqp.limits.families.Limits.bounds` prepared once for one
 robot and one control period: the velocity box, the arm's joint ranges divided
 by T0 and the acceleration steps a_max·T0 are kept in an (n, 4) table, and
-:meth:`TickBounds.fill` intersects the families of one tick in a single compiled
+:meth:`TickLimits.fill` intersects the families of one tick in a single compiled
 loop over the n components, writing lower and upper straight into the caller's
 (n,) arrays (e.g. the box of a QP workspace: no intermediate arrays). The rules
 (position widened to contain 0, acceleration yielding to the other two) are the
 module docstring of :mod:`mmqp.limits.families`; :func:`mmqp.limits.kernel.fill_bounds`
-implements them, for :meth:`TickBounds.fill` and so for
+implements them, for :meth:`TickLimits.fill` and so for
 :meth:`~mmqp.limits.families.Limits.bounds` too (tests check its floats against the
 rules written out in NumPy).
 """
@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["PLATFORM", "Bounds", "TickBounds"]
+__all__ = ["PLATFORM", "Bounds", "TickLimits"]
 
 #: Components of v before the arm joints: the platform's u and ω (no position range).
 PLATFORM = 2
@@ -89,7 +89,7 @@ def _finite(values: list[float]) -> bool:
     return math.isfinite(sum(values)) or all(map(math.isfinite, values))
 
 
-class TickBounds:
+class TickLimits:
     """The bound families of one robot at one control period, filled in place every tick.
 
     Built by :meth:`mmqp.limits.Limits.for_tick`; holds no per-tick state.

@@ -75,7 +75,7 @@ from ..actuators.table import ActuatorTable, load_actuator_table
 from ..checks import check_flag, check_number
 from ..errors import ActuatorError, ParameterError
 from ..resolve.weights import robot_actuators
-from .box import Bounds, TickBounds
+from .box import Bounds, TickLimits
 
 if TYPE_CHECKING:
     from ..robot.robot import Robot
@@ -269,11 +269,11 @@ class Limits:
         """
         return cls(velocity, position, acceleration, default_accel_limit(robot, table))
 
-    def for_tick(self, robot: Robot, T0: float) -> TickBounds:
+    def for_tick(self, robot: Robot, T0: float) -> TickLimits:
         """Return these families prepared for ``robot`` at control period T0 (in-place filling).
 
         The controller builds it once and fills its resolver's bound buffers with it
-        every tick (:meth:`mmqp.limits.box.TickBounds.fill`); the floats are those of
+        every tick (:meth:`mmqp.limits.box.TickLimits.fill`); the floats are those of
         :meth:`bounds`.
 
         Raises:
@@ -291,7 +291,7 @@ class Limits:
                     f"needs n = {n}"
                 )
             step = np.array([a * T0 for a in self._accel])
-        return TickBounds(
+        return TickLimits(
             robot.arm_q_index,
             robot.model.nq,
             robot.velocity_limit if self.velocity else None,

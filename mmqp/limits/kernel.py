@@ -1,4 +1,4 @@
-"""The compiled loop of :meth:`mmqp.limits.box.TickBounds.fill`.
+"""The compiled loop of :meth:`mmqp.limits.box.TickLimits.fill`.
 
 :func:`fill_bounds` intersects the three families of one tick (the rules of
 :mod:`mmqp.limits`) component by component, written straight into the

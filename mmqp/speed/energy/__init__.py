@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from .error import ErrorModel, fit_error_model
     from .ident import Identification, cached_fit, identify
     from .law import EnergySpeed, make_energy_law
-    from .model import PowerModel, PowerSample, fit_power_model
+    from .model import PowerSample, SpeedPowerModel, fit_power_model
     from .online import OnlineEnergySpeed, make_online_law
     from .prior import Prior, prior_model
     from .profile import SpeedProfile, optimal_profile
@@ -38,10 +38,10 @@ __all__ = [
     "ErrorModel",
     "Identification",
     "OnlineEnergySpeed",
-    "PowerModel",
     "PowerSample",
     "Prior",
     "RecursiveFit",
+    "SpeedPowerModel",
     "SpeedProfile",
     "budget_cap",
     "cached_fit",
@@ -60,10 +60,10 @@ _SOURCES = {
     "ErrorModel": "error",
     "Identification": "ident",
     "OnlineEnergySpeed": "online",
-    "PowerModel": "model",
     "PowerSample": "model",
     "Prior": "prior",
     "RecursiveFit": "rls",
+    "SpeedPowerModel": "model",
     "SpeedProfile": "profile",
     "budget_cap": "budget",
     "cached_fit": "ident",

@@ -53,8 +53,8 @@ from .error import (
 from .model import (
     FitResult,
     IdentificationError,
-    PowerModel,
     PowerSample,
+    SpeedPowerModel,
     fit_power_model,
 )
 
@@ -256,7 +256,7 @@ def _load(file: FilePath) -> Identification | None:
     try:
         data = json.loads(file.read_text(encoding="utf-8"))
         power = FitResult(
-            PowerModel(**data["model"]),
+            SpeedPowerModel(**data["model"]),
             float(data["rms_residual"]),
             float(data["max_residual"]),
             int(data["samples"]),

@@ -30,7 +30,7 @@ from ..base import SpeedLaw
 from .budget import budget_cap
 from .error import ErrorFit
 from .ident import identify_all
-from .model import PowerModel
+from .model import SpeedPowerModel
 from .profile import SpeedProfile, optimal_profile
 
 if TYPE_CHECKING:
@@ -120,7 +120,7 @@ class EnergySpeed(SpeedLaw):
     v_max: float
     profile: SpeedProfile
     closed: bool
-    model: PowerModel
+    model: SpeedPowerModel
 
     def at(self, s: float, curvature: float) -> float:
         """Return v_d [m/s] at progress s [m] (unwrapped on a closed path)."""
@@ -134,7 +134,7 @@ class EnergySpeed(SpeedLaw):
 
 
 def energy_law(
-    model: PowerModel,
+    model: SpeedPowerModel,
     robot: Robot,
     path: Path,
     v_max: float,

@@ -37,8 +37,8 @@ __all__ = [
     "MIN_SPEEDS",
     "FitResult",
     "IdentificationError",
-    "PowerModel",
     "PowerSample",
+    "SpeedPowerModel",
     "fit_power_model",
 ]
 
@@ -77,7 +77,7 @@ class PowerSample(NamedTuple):
 
 
 @dataclass(frozen=True)
-class PowerModel:
+class SpeedPowerModel:
     """P(v, Γ, a) of the module docstring.
 
     Attributes:
@@ -150,7 +150,7 @@ class FitResult(NamedTuple):
         samples: How many samples the fit used.
     """
 
-    model: PowerModel
+    model: SpeedPowerModel
     rms_residual: float
     max_residual: float
     samples: int
@@ -205,7 +205,7 @@ def fit_power_model(samples: Sequence[PowerSample], *, mass: float = 0.0) -> Fit
     coef = np.linalg.lstsq(A / scale, p, rcond=None)[0] / scale
     residual = p - A @ coef
     p0, c1, c2, d1, d2 = (float(c) for c in coef)
-    model = PowerModel(p0, c1, c2, d1, d2, mass=float(mass))
+    model = SpeedPowerModel(p0, c1, c2, d1, d2, mass=float(mass))
     return FitResult(
         model,
         float(np.sqrt(np.mean(residual**2))),

@@ -52,7 +52,7 @@ from ...errors import ParameterError
 from ..base import SpeedLaw
 from .ident import identify_all
 from .law import DEFAULT_ACCEL, EnergySpeed, curve_caps, energy_law, platform_curvature
-from .model import FIT_TERMS, PowerModel
+from .model import FIT_TERMS, SpeedPowerModel
 from .prior import Prior, prior_model
 from .profile import DEFAULT_STEP, SpeedProfile, optimal_profile
 from .rls import RecursiveFit
@@ -129,11 +129,11 @@ def regressors(v: NDArray[np.float64], curvature: NDArray[np.float64]) -> NDArra
     return np.column_stack((np.ones_like(v), v, v * v, g * v, (g * v) ** 2))
 
 
-def _coefficients(model: PowerModel) -> NDArray[np.float64]:
+def _coefficients(model: SpeedPowerModel) -> NDArray[np.float64]:
     return np.array([getattr(model, name) for name in FIT_TERMS])
 
 
-def prior_std(model: PowerModel) -> NDArray[np.float64]:
+def prior_std(model: SpeedPowerModel) -> NDArray[np.float64]:
     """Return the (5,) prior standard deviations: :data:`PRIOR_SHARE` of |θ|, at least the floor."""
     return np.maximum(PRIOR_SHARE * np.abs(_coefficients(model)), PRIOR_FLOOR)
 
@@ -175,10 +175,10 @@ class OnlineEnergySpeed(SpeedLaw):
         self.skipped = 0
 
     @property
-    def model(self) -> PowerModel:
+    def model(self) -> SpeedPowerModel:
         """The current estimate of the power model (``mass`` the prior's)."""
         p0, c1, c2, d1, d2 = (float(x) for x in self._fit.theta)
-        return PowerModel(p0, c1, c2, d1, d2, mass=self._mass)
+        return SpeedPowerModel(p0, c1, c2, d1, d2, mass=self._mass)
 
     @property
     def fit(self) -> RecursiveFit:

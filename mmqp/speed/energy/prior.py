@@ -36,7 +36,7 @@ from ...actuators.param_sets import parameter_table
 from ...actuators.table import DRIVE_ROLES, ActuatorTable
 from ...errors import ConfigError
 from .ident import cached_fit, identify
-from .model import PowerModel
+from .model import SpeedPowerModel
 from .options import ONLINE_PRIORS, PRIOR_PLANT
 
 if TYPE_CHECKING:
@@ -63,12 +63,12 @@ class Prior(NamedTuple):
         params: The parameter set it is for.
     """
 
-    model: PowerModel
+    model: SpeedPowerModel
     source: str
     params: str
 
 
-def table_model(table: ActuatorTable, mass: float) -> PowerModel:
+def table_model(table: ActuatorTable, mass: float) -> SpeedPowerModel:
     """Return the actuator-table estimate of the power model (module docstring).
 
     Args:
@@ -91,7 +91,7 @@ def table_model(table: ActuatorTable, mass: float) -> PowerModel:
         p0 += cu * a * a / eta
         c1 += (2.0 * cu * a * b + emf * a) / eta
         c2 += (cu * b * b + emf * b) / eta
-    return PowerModel(p0, c1, c2, 0.0, 0.0, mass=mass)
+    return SpeedPowerModel(p0, c1, c2, 0.0, 0.0, mass=mass)
 
 
 def prior_model(scenario: Scenario, robot: Robot) -> Prior:

@@ -7,7 +7,7 @@ acceleration a = (v_b² − v_a²)/(2·ds), allowed only if |a| ≤ a_max, and c
 
     E = P(v̄, Γ, a) / v̄ · ds     [J]
 
-with P the identified :class:`~mmqp.speed.energy.model.PowerModel`. A forward
+with P the identified :class:`~mmqp.speed.energy.model.SpeedPowerModel`. A forward
 pass keeps, for each speed at each point, the cheapest way to get there; a
 backward pass reads the optimal speeds off. The total is the minimum of
 ∫ P/v ds over the grid, up to the grid's resolution (it is exact on a grid
@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from ...checks import check_integer, check_number
 from ...errors import ParameterError
-from .model import PowerModel
+from .model import SpeedPowerModel
 
 __all__ = [
     "DEFAULT_SPEED_STEPS",
@@ -67,7 +67,7 @@ class SpeedProfile(NamedTuple):
 
 
 def _stretch_costs(
-    model: PowerModel, grid: NDArray[np.float64], ds: float, a_max: float
+    model: SpeedPowerModel, grid: NDArray[np.float64], ds: float, a_max: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """Return the (K, K) cost [J] from speed grid[a] to grid[b] as a polynomial in |Γ|.
 
@@ -86,7 +86,7 @@ def _stretch_costs(
 
 
 def _programme(
-    model: PowerModel,
+    model: SpeedPowerModel,
     grid: NDArray[np.float64],
     curvature: NDArray[np.float64],
     cap: NDArray[np.float64],
@@ -126,7 +126,7 @@ def _programme(
 
 
 def optimal_profile(
-    model: PowerModel,
+    model: SpeedPowerModel,
     s: NDArray[np.float64],
     curvature: NDArray[np.float64],
     cap: NDArray[np.float64],
