@@ -42,9 +42,25 @@ from .resolve.power_defaults import DEFAULT_V0_WEIGHT
 from .resolve.weights import DEFAULT_PLATFORM_WEIGHT, WEIGHTING_NAMES
 from .secondary.base import SECONDARIES
 from .speed.base import SPEED_LAWS
-from .speed.energy.options import BUDGET_PAPER, ONLINE_PRIORS, PRIOR_PLANT
 
-__all__ = ["DEFAULT_LIMITS", "LIMIT_FAMILIES", "OPTIONS", "Scenario"]
+__all__ = [
+    "BUDGET_PAPER",
+    "DEFAULT_LIMITS",
+    "LIMIT_FAMILIES",
+    "ONLINE_PRIORS",
+    "OPTIONS",
+    "PRIOR_PLANT",
+    "Scenario",
+]
+
+#: Where the ``energy-online`` law's prior comes from (:mod:`mmqp.speed.energy.prior`).
+ONLINE_PRIORS = ("auto", "ident", "table")
+
+#: The ``error_budget`` value that means "the error the paper's ROC law is predicted to have".
+BUDGET_PAPER = "paper"
+
+#: The ``prior_params`` value that means "the plant's own parameter set".
+PRIOR_PLANT = "plant"
 
 #: Bound families on by default (see :mod:`mmqp.limits`).
 DEFAULT_LIMITS = DEFAULT_FAMILIES
@@ -319,6 +335,14 @@ class Scenario:
                 "distance = None and duration = None is not accepted; accepted: a distance [m] "
                 "or a duration [s] (or both)"
             )
+
+    @property
+    def prior_parameter_set(self) -> str:
+        """The parameter set of ``energy-online``'s prior: ``prior_params``, or ``params``.
+
+        ``params`` when ``prior_params`` is ``"plant"`` (:data:`PRIOR_PLANT`).
+        """
+        return self.params if self.prior_params == PRIOR_PLANT else self.prior_params
 
     def replace(self, **changes: Any) -> Scenario:
         """Return a copy with some fields changed (validated again)."""

@@ -26,11 +26,20 @@ MODULES = _modules(mmqp)
 #: Modules that must not pull in Pinocchio, SciPy or a QP backend when imported.
 LIGHT = (
     "mmqp", "mmqp.scenario", "mmqp.config", "mmqp.options", "mmqp.checks", "mmqp.registry",
-    "mmqp.speed", "mmqp.secondary", "mmqp.resolve", "mmqp.plant.tracking", "mmqp.results.columns",
+    "mmqp.speed.base", "mmqp.secondary.base", "mmqp.resolve", "mmqp.plant.base",
+    "mmqp.plant.tracking", "mmqp.results.columns",
+)  # fmt: skip
+
+#: The packages' lazy faces: importing one imports none of its modules.
+FACES = (
+    "mmqp.files", "mmqp.actuators", "mmqp.energy", "mmqp.path", "mmqp.robot", "mmqp.plant",
+    "mmqp.limits", "mmqp.secondary", "mmqp.speed", "mmqp.speed.energy", "mmqp.results",
 )  # fmt: skip
 
 #: What "heavy" means for them.
-HEAVY = ("pinocchio", "scipy", "daqp", "qpsolvers", "osqp", "matplotlib", "meshcat", "dask")
+HEAVY = (
+    "pinocchio", "scipy", "numba", "daqp", "qpsolvers", "osqp", "matplotlib", "meshcat", "dask",
+)  # fmt: skip
 
 
 def isort_key(name):
@@ -72,6 +81,32 @@ def test_scenario_and_registries_import_nothing_heavy():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_import_mmqp_is_light():
+    code = (
+        "import sys, mmqp;"
+        f"print(sorted(m for m in {HEAVY!r} if m in sys.modules));"
+        "print(sorted(m for m in sys.modules if m.startswith('mmqp')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    heavy, loaded = out.stdout.strip().splitlines()
+    assert heavy == "[]"
+    assert loaded == str(["mmqp", "mmqp._version", "mmqp.errors"])
+
+
+@pytest.mark.parametrize("name", FACES)
+def test_a_face_imports_none_of_its_modules_and_lists_them_all(name):
+    code = f"import sys, {name};print(sorted(m for m in sys.modules if m.startswith('{name}.')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", f"{name} imports {out.stdout.strip()}"
+    face = importlib.import_module(name)
+    modules = [info.name for info in pkgutil.iter_modules(face.__path__)]
+    for module in modules:
+        assert f"* ``{module}`` — " in face.__doc__, f"{name}'s docstring does not list {module}"
+    sources = getattr(face, "_SOURCES", {})
+    assert sorted(sources) == sorted(face.__all__), name
+    assert set(sources.values()) <= set(modules), name
 
 
 def test_the_package_offers_the_entry_points_a_user_needs():

@@ -20,7 +20,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from mmqp.cli import format_summary, main
+from mmqp.cli import main
+from mmqp.cli.run import format_summary
 from mmqp.config import load_scenario
 from mmqp.errors import MmqpError, RunFileError
 from mmqp.experiments.sweep_spec import load_sweep_spec

@@ -15,14 +15,7 @@ from collections.abc import Sequence
 from .._version import __version__
 from ..errors import MmqpError, SimulationError
 from ._shared import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED
-from .bench import _add_bench_parser
-from .bound import _add_bound_parser
-from .compare import _add_compare_parser, _add_sweep_parser
-from .paper import _add_paper_parser
-from .params import _add_params_parser
-from .robots import add_robots_parser
-from .run import _add_run_parser, _cmd_presets, format_summary
-from .view import _add_view_parser
+from .commands import add_commands, command_in
 
 DESCRIPTION = """\
 mmqp: energy-aware redundancy resolution for mobile manipulators.
@@ -62,8 +55,13 @@ exit status:
 """
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Return the argument parser of the ``mmqp`` command."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """Return the argument parser of the ``mmqp`` command.
+
+    Args:
+        command: Build only this command's sub-parser in full, importing its module
+            (the others are listed by name and help); None builds every command.
+    """
     parser = argparse.ArgumentParser(
         prog="mmqp",
         description=DESCRIPTION,
@@ -75,21 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
         "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    _add_run_parser(sub)
-    _add_compare_parser(sub)
-    _add_sweep_parser(sub)
-    _add_paper_parser(sub)
-    _add_bound_parser(sub)
-    p = sub.add_parser(
-        "presets",
-        help="list the path presets and their formulas",
-        description="List the shipped path presets with their formulas and lengths.",
-    )
-    p.set_defaults(func=_cmd_presets)
-    add_robots_parser(sub)
-    _add_params_parser(sub)
-    _add_view_parser(sub)
-    _add_bench_parser(sub)
+    add_commands(sub, command)
     return parser
 
 
@@ -97,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``mmqp`` command; return its exit code."""
     command = "mmqp"
     try:
-        parser = build_parser()
+        parser = build_parser(command_in(sys.argv[1:] if argv is None else argv))
         args = parser.parse_args(argv)
         command = f"mmqp {args.command}" if args.command else command
         level = (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
@@ -115,7 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
-__all__ = ["build_parser", "format_summary", "main"]
+__all__ = ["build_parser", "main"]
 
 logger = logging.getLogger("mmqp.cli")
 

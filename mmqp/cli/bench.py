@@ -18,6 +18,7 @@ from ._shared import (
     _positive_float,
     _positive_int,
 )
+from .commands import COMMANDS
 
 if TYPE_CHECKING:
     from ..benchmarks.suite import BenchSettings
@@ -32,7 +33,7 @@ def _add_bench_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     full = BenchSettings()
     p = sub.add_parser(
         "bench",
-        help="benchmark the tick stages, every QP backend, Pink and the simulations",
+        help=COMMANDS["bench"].help,
         description=(
             "Measure, on the states of real runs of the paper robot and TIAGo: the cost of "
             "each stage of a control tick (Pinocchio fk + J, v0, eq. 11 and its "

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from ._shared import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, _DefaultsFormatter
 from ._shared import add_option as add_scenario_option
+from .commands import COMMANDS
 
 if TYPE_CHECKING:
     from ..results.run import Run
@@ -39,7 +40,7 @@ def _add_bound_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
     p = sub.add_parser(
         "bound",
-        help="the optimal-control lower bound of a path's energy, saved as a Run",
+        help=COMMANDS["bound"].help,
         description=BOUND_DESCRIPTION,
         formatter_class=_DefaultsFormatter,
     )

@@ -20,6 +20,7 @@ from ._shared import (
     add_option,
     scenario_overrides,
 )
+from .commands import COMMANDS
 
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
@@ -38,7 +39,7 @@ def _add_compare_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]
 
     p = sub.add_parser(
         "compare",
-        help="the matrix: who saves energy against the paper's law, and where it comes from",
+        help=COMMANDS["compare"].help,
         description=(
             f"Run the comparison matrix: resolver variants {', '.join(VARIANT_NAMES)} x speed "
             f"laws {', '.join(SPEED_LAWS)} x paths {', '.join(PATHS)}, each to the same "
@@ -123,7 +124,7 @@ def _add_uncertainty_flags(p: argparse.ArgumentParser) -> None:
 def _add_sweep_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "sweep",
-        help="run a grid or random sweep over scenario keys, in parallel and resumable",
+        help=COMMANDS["sweep"].help,
         description=(
             "Expand SPEC.toml (a [base] scenario, a [grid] of values and/or seeded [random] "
             "samples over any scenario keys; see examples/sweep_gains.toml) and run its cells "

@@ -10,6 +10,7 @@ from typing import Any
 from ..checks import reject
 from ..errors import ConfigError, MmqpError
 from ._shared import EXIT_OK
+from .commands import COMMANDS
 
 #: What ``--experiments`` accepts.
 EXPERIMENTS_ACCEPTED = "one or more of 1, 2, 3, comma-separated (e.g. 1,3)"
@@ -37,7 +38,7 @@ def _experiment_list(text: str) -> tuple[int, ...]:
 def _add_paper_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "paper",
-        help="reproduce the paper's experiments of section 5.2 (Tables 1, 2)",
+        help=COMMANDS["paper"].help,
         description=(
             "Reproduce the three experiments of the paper's section 5.2 on the dynamic\n"
             "plant and its energy meter:\n"

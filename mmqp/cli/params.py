@@ -8,6 +8,7 @@ from pathlib import Path as FilePath
 
 from ..errors import ConfigError
 from ._shared import EXIT_OK, _DefaultsFormatter
+from .commands import COMMANDS
 
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
@@ -16,7 +17,7 @@ __all__: list[str] = []
 def _add_params_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "params",
-        help="list the energy model's constants, their sources and the estimated ranges",
+        help=COMMANDS["params"].help,
         description=(
             "List every constant of a robot's actuator table (bus, drive, platform and "
             "ground, each servo) with its value, unit and provenance: sourced (the "

@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from ._shared import EXIT_BAD_INPUT, EXIT_OK
+from .commands import COMMANDS
 
 __all__ = ["add_robots_parser"]
 
@@ -15,7 +16,7 @@ def add_robots_parser(sub: Any) -> None:
     """Add the ``robots`` sub-command to the ``mmqp`` parser's sub-parsers ``sub``."""
     p = sub.add_parser(
         "robots",
-        help="list the robots mmqp knows by name, or check a robot file",
+        help=COMMANDS["robots"].help,
         description=(
             "List the robots that --robot accepts by name, with their joints. Any robot file "
             "(robot.toml beside a URDF, docs/own-robot.md) is accepted by --robot too; "

@@ -18,6 +18,7 @@ from ._shared import (
     add_scenario_options,
     scenario_overrides,
 )
+from .commands import COMMANDS
 
 if TYPE_CHECKING:
     from ..results.run import Run
@@ -34,10 +35,19 @@ RUN_DESCRIPTION = (
 )
 
 
+def _add_presets_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "presets",
+        help=COMMANDS["presets"].help,
+        description="List the shipped path presets with their formulas and lengths.",
+    )
+    p.set_defaults(func=_cmd_presets)
+
+
 def _add_run_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "run",
-        help="simulate one scenario and save its Run",
+        help=COMMANDS["run"].help,
         description=RUN_DESCRIPTION,
         formatter_class=_DefaultsFormatter,
     )

@@ -9,6 +9,7 @@ from typing import Any
 
 from ..errors import MmqpError
 from ._shared import EXIT_OK, _DefaultsFormatter
+from .commands import COMMANDS
 
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
@@ -17,7 +18,7 @@ __all__: list[str] = []
 def _add_view_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "view",
-        help="show one or two Runs in the browser (meshcat): ghosts, traces, playback",
+        help=COMMANDS["view"].help,
         description=(
             "Show a Run, or two in one scene, in meshcat: the robot from its URDF, the "
             "desired path (black), each Run's end-effector trace and platform trace (its "

@@ -10,7 +10,7 @@ The package's modules, each one idea:
 * ``pointset`` — a point set read from a file, checked, repeated points dropped;
 * ``presets`` — the named paths: the paper's ellipse, flower, chair, sine.
 
-The names below are loaded lazily (PEP 562): ``from mmqp.path import Path``
+The names below are loaded lazily (PEP 562): ``from mmqp.path import MAX_SMOOTHED_POINTS``
 imports :mod:`mmqp.path.path` and what it needs, nothing else.
 """
 
@@ -21,12 +21,13 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .curvature import CurvatureProfile, curvature_profile
-    from .path import Path, PathSample
+    from .path import MAX_SMOOTHED_POINTS, Path, PathSample
     from .pointset import read_points
     from .presets import PRESET_NAMES, load_path, preset, preset_info
     from .smoothing import Smoothing, smooth_points
 
 __all__ = [
+    "MAX_SMOOTHED_POINTS",
     "PRESET_NAMES",
     "CurvatureProfile",
     "Path",
@@ -42,6 +43,7 @@ __all__ = [
 
 #: Public name -> the submodule that defines it.
 _SOURCES = {
+    "MAX_SMOOTHED_POINTS": "path",
     "PRESET_NAMES": "presets",
     "CurvatureProfile": "curvature",
     "Path": "path",

@@ -43,7 +43,6 @@ from typing import Any
 
 from ..checks import check_choice, check_number, check_string, reject
 from ..errors import RobotModelError
-from .actuator_estimate import estimate_actuators
 from .model import ESTIMATED
 from .robot import Robot, load_robot
 from .spec import RobotSpec, _example_robot_data_dir
@@ -324,6 +323,8 @@ def robot_meta(robot: Robot) -> dict[str, Any]:
         "urdf_text": raw,
     }
     if spec.actuator_table == ESTIMATED and spec.wheeled:
+        from .actuator_estimate import estimate_actuators  # only robots without a table
+
         ranges = estimate_actuators(robot).ranges
         meta["actuator_ranges"] = {key: list(pair) for key, pair in ranges.items()}
     return meta

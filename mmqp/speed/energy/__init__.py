@@ -10,8 +10,7 @@ The package's modules, each one idea:
 * ``budget`` — the error budget: a speed cap where the error model says so;
 * ``online`` — the law ``energy-online``: re-identified from the meter as it runs;
 * ``prior`` — where the online law's model starts;
-* ``rls`` — recursive least squares with forgetting;
-* ``options`` — the laws' option values, which the Scenario reads (no heavy import).
+* ``rls`` — recursive least squares with forgetting.
 
 The names below are loaded lazily (PEP 562): ``from mmqp.speed.energy import EnergySpeed``
 imports :mod:`mmqp.speed.energy.law` and what it needs, nothing else.

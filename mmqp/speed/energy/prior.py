@@ -37,18 +37,14 @@ from ...actuators.table import DRIVE_ROLES, ActuatorTable
 from ...errors import ConfigError
 from .ident import cached_fit, identify
 from .model import SpeedPowerModel
-from .options import ONLINE_PRIORS, PRIOR_PLANT
 
 if TYPE_CHECKING:
     from ...robot.robot import Robot
     from ...scenario import Scenario
 
-__all__ = ["GRAVITY", "PRIOR_SOURCES", "Prior", "prior_model", "table_model"]
+__all__ = ["GRAVITY", "Prior", "prior_model", "table_model"]
 
 logger = logging.getLogger(__name__)
-
-#: Accepted values of the ``online_prior`` option.
-PRIOR_SOURCES = ONLINE_PRIORS
 
 #: Standard gravity [m/s²].
 GRAVITY = 9.80665
@@ -102,7 +98,7 @@ def prior_model(scenario: Scenario, robot: Robot) -> Prior:
             with nothing cached).
         IdentificationError: ``ident`` and the identification fails.
     """
-    params = scenario.params if scenario.prior_params == PRIOR_PLANT else scenario.prior_params
+    params = scenario.prior_parameter_set
     source = scenario.replace(params=params)
     if scenario.online_prior != "table":
         fit = cached_fit(source, robot)
