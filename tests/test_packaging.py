@@ -115,7 +115,9 @@ def test_the_wheel_holds_the_library_and_its_data_only(dists):
         assert data in names, data
     assert f"mmqp-{__version__}.dist-info/licenses/LICENSE" in names
     top = {name.split("/")[0] for name in names}
-    assert top == {"mmqp", "viz", f"mmqp-{__version__}.dist-info"}, top
+    assert top == {"mmqp", f"mmqp-{__version__}.dist-info"}, top  # viz/ is mmqp.viz
+    for package in ("viz", "benchmarks", "urdf", "speed/energy", "results", "plant"):
+        assert f"mmqp/{package}/__init__.py" in names, package
     dev = [n for n in names if DEV_PARTS.search(n) or n.rsplit("/", 1)[-1] in DEV_FILES]
     assert not dev, dev
     assert not [n for n in names if n.endswith((".png", ".md", ".csv", ".json", ".pyc"))]

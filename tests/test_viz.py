@@ -20,20 +20,20 @@ import pinocchio as pin
 import psutil
 import pytest
 import umsgpack
+from mmqp.viz.page import COMMANDS_VARIABLE, static_html
+from mmqp.viz.scene import ROOT, SceneOptions, build_scene, decimate, strobe_targets, strobe_ticks
 
-import viz
+from mmqp import viz
 from mmqp.cli import build_parser, main
 from mmqp.errors import ParameterError, RunFileError
 from mmqp.results.io import save_run
 from mmqp.results.run import Run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from viz.page import COMMANDS_VARIABLE, static_html
-from viz.scene import ROOT, SceneOptions, build_scene, decimate, strobe_targets, strobe_ticks
 
-VIZ_MODULES = ["viz", "viz.visuals", "viz.scene", "viz.page", "viz.live", "viz.server",
-               "viz.cameras", "viz.commands", "viz.drawing", "viz.sampling",
-               "helpers.browser"]  # fmt: skip
+VIZ_MODULES = ["mmqp.viz", "mmqp.viz.visuals", "mmqp.viz.scene", "mmqp.viz.page",
+               "mmqp.viz.live", "mmqp.viz.server", "mmqp.viz.cameras", "mmqp.viz.commands",
+               "mmqp.viz.drawing", "mmqp.viz.sampling", "helpers.browser"]  # fmt: skip
 
 STROBE = 7
 
@@ -288,7 +288,7 @@ def test_non_finite_ticks_are_left_out(runs, caplog):
     arrays = {key: np.array(base[key]) for key in base.arrays}
     arrays["q"][5] = np.nan
     broken = Run(base.scenario, arrays, base.summary, base.meta)
-    with caplog.at_level(logging.WARNING, logger="viz.scene"):
+    with caplog.at_level(logging.WARNING, logger="mmqp.viz.scene"):
         scene = build_scene([broken], SceneOptions(strobe=3))
     assert "1 ticks with non-finite values are not drawn" in caplog.text
     assert 5 not in scene.trace_ticks[0].tolist()

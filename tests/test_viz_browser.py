@@ -16,12 +16,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
+from mmqp.viz.page import COMMANDS_VARIABLE
+from mmqp.viz.scene import ROOT, SceneOptions, build_scene
 
-import viz
+from mmqp import viz
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from viz.page import COMMANDS_VARIABLE
-from viz.scene import ROOT, SceneOptions, build_scene
 
 from helpers.browser import BrowserError, capture, check_render, find_chromium, page_status
 

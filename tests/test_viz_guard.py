@@ -14,15 +14,15 @@ from pathlib import Path
 
 import psutil
 import pytest
+from mmqp.viz.live import FOLDER_PREFIX
+from mmqp.viz.scene import SceneOptions, build_scene
+from mmqp.viz.server import loopback_host, loopback_origin
 
-import viz
+from mmqp import viz
 from mmqp.files.tempdirs import private_folder, remove_stale
 from mmqp.results.io import save_run
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from viz.live import FOLDER_PREFIX
-from viz.scene import SceneOptions, build_scene
-from viz.server import loopback_host, loopback_origin
 
 #: A WebSocket handshake key (any 16 bytes in base64).
 KEY = "dGhlIHNhbXBsZSBub25jZQ=="

@@ -131,6 +131,11 @@ def _imports(tree: ast.Module, module: str, is_package: bool) -> list[Import]:
     return out
 
 
+def _of_submodules(imp: Import, names: dict[str, Path]) -> bool:
+    """Whether ``from package import a, b`` imports submodules only (the edges go to them)."""
+    return bool(imp.names) and all(f"{imp.target}.{n}" in names for n in imp.names)
+
+
 def _lazy_names(tree: ast.Module) -> dict[str, str]:
     """The names a lazy face hands on (its ``_SOURCES`` or ``_LAZY`` table) -> where from."""
     for node in tree.body:
@@ -239,7 +244,9 @@ def problems(root: Path = ROOT) -> list[str]:
             if length > MAX_FUNCTION_LINES and f"{name}:{func}" not in LONG_FUNCTIONS:
                 out.append(f"{rel}: {func} has {length} lines (at most {MAX_FUNCTION_LINES})")
         is_package = path.name == "__init__.py"
-        imports = _imports(trees[name], name, is_package)
+        imports = [
+            imp for imp in _imports(trees[name], name, is_package) if not _of_submodules(imp, names)
+        ]
         out.extend(_layer_problems(name, rel, imports, names))
         for imp in imports:
             hidden = [n for n in imp.names if n in faces.get(imp.target, {})]

@@ -25,10 +25,11 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path as FilePath
 
+from mmqp.viz.page import write_html
+from mmqp.viz.scene import CAMERA_NAMES, SceneOptions, build_scene
+
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from viz.page import write_html
-from viz.scene import CAMERA_NAMES, SceneOptions, build_scene
 
 ROOT = FilePath(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the Chromium helper lives beside the tests
@@ -46,7 +47,7 @@ DISTANCE = 12.8
 GHOSTS = 10
 
 #: Where the picture goes by default.
-DEFAULT_OUT = ROOT / "viz" / "screenshot.png"
+DEFAULT_OUT = ROOT / "mmqp.viz" / "screenshot.png"
 
 
 def make_screenshot(out: FilePath, *, camera: str = "3d", html: FilePath | None = None) -> FilePath:

@@ -1,4 +1,4 @@
-"""viz: the meshcat viewer of mmqp Runs.
+"""mmqp.viz: the meshcat viewer of mmqp Runs (the folder ``viz/`` of the checkout).
 
 Stroboscopic scenes of one or more Runs (the robot from its URDF, the desired
 path, the end-effector and platform traces, translucent ghosts at even arc
@@ -8,7 +8,7 @@ a static, self-contained HTML export. ``mmqp view`` is its command line.
 Typical use::
 
     from mmqp.results.io import load_run
-    from viz import SceneOptions, build_scene, write_html
+    from mmqp.viz import SceneOptions, build_scene, write_html
 
     scene = build_scene([("law", load_run("runs/a")), ("QP", load_run("runs/b"))],
                         SceneOptions(strobe=10, camera="top"))

@@ -3,7 +3,7 @@
 Each helper returns one command ``set_object``, ``set_transform`` or
 ``set_property`` already lowered (``Command.lower()``), addressed by a scene
 path such as ``/meshcat/mmqp/run1/ee_trace``; :func:`line_object` and the colour
-helpers build what they carry. :mod:`viz.scene` orders them into a scene.
+helpers build what they carry. :mod:`mmqp.viz.scene` orders them into a scene.
 """
 
 from __future__ import annotations

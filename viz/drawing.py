@@ -1,7 +1,7 @@
 """One Run's robot in a scene: its joint poses, a drawn copy of it, its footprint.
 
 A :class:`PreparedRun` is a Run checked and cut to its finite ticks, with its
-robot's visuals (:mod:`viz.visuals`). Each joint node of a drawn copy is placed
+robot's visuals (:mod:`mmqp.viz.visuals`). Each joint node of a drawn copy is placed
 at the joint's world pose ``oMi`` from Pinocchio's forward kinematics at the
 Run's configuration q, and each visual element below it at its fixed placement
 in the joint frame (so its world pose is Pinocchio's ``oMg``).

@@ -1,11 +1,11 @@
 """The live viewer: a loopback meshcat server in a child process, fed a Scene.
 
-:class:`LiveViewer` writes the scene's page (:func:`viz.page.live_html`) to a
-temporary folder, starts :mod:`viz.server` (``python -m viz.server``) as a
+:class:`LiveViewer` writes the scene's page (:func:`mmqp.viz.page.live_html`) to a
+temporary folder, starts :mod:`mmqp.viz.server` (``python -m mmqp.viz.server``) as a
 child process, waits for it to report its URLs, and sends the scene's commands
 over meshcat's ZMQ protocol (one request per command: type, path, msgpack).
 Browsers that open :attr:`LiveViewer.url` later receive the whole scene from
-the server. Both sockets listen on 127.0.0.1 only (see :mod:`viz.server`).
+the server. Both sockets listen on 127.0.0.1 only (see :mod:`mmqp.viz.server`).
 
 Use it as a context manager so the server always stops::
 
@@ -114,7 +114,7 @@ class LiveViewer:
         self._folder = private_folder(FOLDER_PREFIX)
         page, ready, log = (self._folder / n for n in ("page.html", "ready.json", "server.log"))
         page.write_text(live_html(self.scene), encoding="utf-8")
-        args = [sys.executable, "-m", "viz.server", "--page", str(page), "--ready", str(ready)]
+        args = [sys.executable, "-m", "mmqp.viz.server", "--page", str(page), "--ready", str(ready)]
         if self.port is not None:
             args += ["--port", str(self.port)]
         env = dict(os.environ)

@@ -8,7 +8,7 @@ the playback controls) and a status element:
   commands (msgpack, base64) and applies them in order when the page loads: the
   file opens offline, from disk, with no server running;
 * :func:`live_html` loads ``main.min.js`` from the live server and receives the
-  commands over its WebSocket (:mod:`viz.live`).
+  commands over its WebSocket (:mod:`mmqp.viz.live`).
 
 The status element ``<pre id="mmqp-status">`` holds, as JSON, what the page
 found in its own 3D scene (``webgl``, number of commands ``applied``, per Run

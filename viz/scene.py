@@ -3,7 +3,7 @@
 :func:`build_scene` turns one or more labelled Runs into a :class:`Scene`: an
 ordered tuple of lowered meshcat commands (the dicts meshcat sends over its
 socket) plus the legend and the camera presets. The same commands feed the
-live viewer (:mod:`viz.live`) and the static HTML export (:mod:`viz.page`).
+live viewer (:mod:`mmqp.viz.live`) and the static HTML export (:mod:`mmqp.viz.page`).
 
 Scene tree (``<run>`` is ``run1``, ``run2``, …; ``<joint>`` a joint of the
 robot's Pinocchio model; ``<element>`` one of its visual elements):
@@ -19,7 +19,7 @@ path                                               what
 ``/meshcat/mmqp/<run>/ghosts/<jj>/<joint>/<el.>``  ghost jj: translucent, in the run colour
 =================================================  ==========================================
 
-Each ``<joint>`` node is placed at the joint's world pose (:mod:`viz.drawing`).
+Each ``<joint>`` node is placed at the joint's world pose (:mod:`mmqp.viz.drawing`).
 ``/meshcat/mmqp`` itself is shifted by (−c_x, −c_y, 0),
 c the centre of the scene's floor extent: meshcat 0.3.2's orbit controls always
 look at the viewer's origin, so the scene is brought there (the axes triad
@@ -30,7 +30,7 @@ spacing: the targets ``s_j = s_a + j (s_b − s_a)/(strobe − 1)`` span the
 progress range shared by every Run (``s_a`` the largest first ``s_d``, ``s_b``
 the smallest last ``max s_d``), so the ghosts of two Runs stand at the same path
 points; each ghost is the first tick whose running maximum of ``s_d`` reaches
-``s_j`` (:mod:`viz.sampling`). (Runs that share no progress range each get their
+``s_j`` (:mod:`mmqp.viz.sampling`). (Runs that share no progress range each get their
 own spacing.)
 
 **Decimation** (a Run of any length is drawn, never refused): traces keep at

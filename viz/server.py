@@ -16,8 +16,8 @@ change that. :class:`LoopbackBridge` keeps meshcat's bridge and
   WebSocket only from a page of such an origin (``http://127.0.0.1:PORT`` …);
   anything else gets 403 and a log line.
 
-Run as ``python -m viz.server --page PAGE.html --ready READY.json [--port P]``
-(:class:`viz.live.LiveViewer` does this): once both sockets listen, it writes
+Run as ``python -m mmqp.viz.server --page PAGE.html --ready READY.json [--port P]``
+(:class:`mmqp.viz.live.LiveViewer` does this): once both sockets listen, it writes
 ``{"zmq_url": …, "web_url": …, "pid": …}`` to READY.json (atomically) and
 serves until it is terminated or its parent process exits.
 """
@@ -160,7 +160,7 @@ class LoopbackBridge(ZMQWebSocketBridge):
     """meshcat's bridge with every socket on 127.0.0.1 and the mmqp page at ``/static/``.
 
     Args:
-        page: HTML of the viewer page (:func:`viz.page.live_html`).
+        page: HTML of the viewer page (:func:`mmqp.viz.page.live_html`).
         port: Web server port, or None for meshcat's choice (the first free
             port from 7000).
     """
@@ -188,7 +188,7 @@ class LoopbackBridge(ZMQWebSocketBridge):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Serve the live viewer (see the module docstring); return the exit code."""
-    parser = argparse.ArgumentParser(prog="python -m viz.server", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m mmqp.viz.server", description=__doc__)
     parser.add_argument("--page", type=FilePath, required=True, help="HTML page to serve")
     parser.add_argument("--ready", type=FilePath, required=True, help="JSON file to write")
     parser.add_argument("--port", type=int, default=None, help="web server port")

@@ -1,4 +1,4 @@
-"""``mmqp view``: Runs in the browser (the ``viz`` package, imported lazily)."""
+"""``mmqp view``: Runs in the browser (:mod:`mmqp.viz`, imported lazily)."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if args.html is not None:
         check_output_file(args.html, "--html")  # before any work (exit 2)
     try:
-        import viz
+        from .. import viz
     except ImportError as exc:
         raise MmqpError(
             f"mmqp view needs the viewer package viz and meshcat ({exc}); "
@@ -90,7 +90,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         size = out.stat().st_size / 1e6
         print(f"wrote {out} ({size:.1f} MB): opens offline in any browser, no server needed")
         return EXIT_OK
-    from viz.live import sigterm_as_interrupt
+    from ..viz.live import sigterm_as_interrupt
 
     try:
         with sigterm_as_interrupt(), viz.LiveViewer(scene, port=args.port) as viewer:
