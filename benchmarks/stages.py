@@ -196,7 +196,7 @@ def _component_methods(st: _Stage) -> dict[str, Callable[[int], Any]]:
     # the slack retry answers should a state's bounds cut its task (none do: the
     # states come from a QP run under the same bounds; qp_fallback_states counts them)
     qp_solver, builder = WeightedQP(fallback="slack"), WeightedQP()
-    tick_bounds = limits.for_tick(robot, T0)  # what the controller fills every tick
+    tick_limits = limits.for_tick(robot, T0)  # what the controller fills every tick
     scratch_lo, scratch_hi = np.empty(robot.n), np.empty(robot.n)
 
     def fk_J(k):
@@ -214,7 +214,7 @@ def _component_methods(st: _Stage) -> dict[str, Callable[[int], Any]]:
         "v0": lambda k: secondary(robot, qs[k], Js[k], samples[k]),
         "eq11": lambda k: law.solve(Js[k], bs[k], v0s[k]),
         "eq11_naive": lambda k: _naive_law(Js[k], bs[k], v0s[k], eye),
-        "limits": lambda k: tick_bounds.fill(qs[k], vps[k], scratch_lo, scratch_hi),
+        "limits": lambda k: tick_limits.fill(qs[k], vps[k], scratch_lo, scratch_hi),
         "qp_build": lambda k: builder.build(Js[k], bs[k], v0s[k], bounds[k]),
         "qp_solve": lambda k: qp_solver.solve(Js[k], bs[k], v0s[k], bounds[k]),
     }
@@ -240,20 +240,20 @@ def _tick_methods(st: _Stage, states: BenchStates) -> dict[str, Callable[[int], 
         v0 = secondary(robot, qs[k], J, samples[k])
         return _naive_law(J, bs[k], v0, eye)
 
-    tick_bounds = limits.for_tick(robot, T0)
+    tick_limits = limits.for_tick(robot, T0)
     qp_box = qp_tick_solver.bound_buffers(robot.n, len(bs[0]))
 
     def qp_tick(k):  # the bounds derived in place into the QP's workspace, as the controller does
         _h, J = robot.kinematics(qs[k])
         v0 = secondary(robot, qs[k], J, samples[k])
-        tick_bounds.fill(qs[k], vps[k], qp_box.lower, qp_box.upper)
+        tick_limits.fill(qs[k], vps[k], qp_box.lower, qp_box.upper)
         return qp_tick_solver.solve(J, bs[k], v0, qp_box).v
 
     def eq11_limits_tick(k):
         _h, J = robot.kinematics(qs[k])
         v0 = secondary(robot, qs[k], J, samples[k])
         lower, upper = np.empty(robot.n), np.empty(robot.n)
-        tick_bounds.fill(qs[k], vps[k], lower, upper)
+        tick_limits.fill(qs[k], vps[k], lower, upper)
         return saturated.solve(J, bs[k], v0, Bounds.trusted(lower, upper)).v
 
     return {

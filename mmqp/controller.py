@@ -251,9 +251,7 @@ class KinematicController:
         )  # fmt: skip
         return sample, e2, tuple(term)
 
-    def _tick_bounds(
-        self, q: np.ndarray, v_prev: np.ndarray | None, m: int, n: int
-    ) -> Bounds | None:
+    def _tick_box(self, q: np.ndarray, v_prev: np.ndarray | None, m: int, n: int) -> Bounds | None:
         """Derive this tick's bounds in one pass, into the resolver's buffers where it has them."""
         limits = self.limits
         if limits is None:
@@ -315,5 +313,5 @@ class KinematicController:
         v0 = self.secondary(self.robot, q, J, sample)
         if self._observe is not None:
             self._observe(q, s_d, sample)
-        resolution = self.resolver.solve(J, b, v0, self._tick_bounds(q, v_prev, *J.shape))
+        resolution = self.resolver.solve(J, b, v0, self._tick_box(q, v_prev, *J.shape))
         return Tick(h, J, s_d, sample, v_d, b, v0, resolution)

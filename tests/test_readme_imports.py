@@ -1,4 +1,4 @@
-"""Everything the READMEs import or name (``mmqp.x.y``, ``viz.x``) imports from a checkout.
+"""Everything the READMEs import or name (``mmqp.x.y``) imports from a checkout.
 
 The suite runs on an editable install of a plain checkout, so this is what a
 reader of README.md and viz/README.md gets.
