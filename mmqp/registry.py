@@ -1,4 +1,4 @@
-"""Name → factory registries, extendable through Python entry points.
+"""Name → factory registries, extendable through Python entry points; lazy package faces.
 
 Each kind that a scenario names (resolver, speed law, secondary objective,
 plant, robot) has one :class:`Registry`, owned by the module of that kind. The
@@ -19,13 +19,14 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import logging
-from collections.abc import Callable, Iterator
+import sys
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any, Generic, NamedTuple, TypeVar, overload
 
 from .checks import one_of
 from .errors import ConfigError, MmqpError
 
-__all__ = ["Entry", "Registry", "RegistryError"]
+__all__ = ["Entry", "Registry", "RegistryError", "lazy_face"]
 
 logger = logging.getLogger(__name__)
 
@@ -223,3 +224,26 @@ def _resolve(target: str, kind: str, name: str) -> Callable[..., Any]:
     if not callable(value):
         raise RegistryError(f"{kind} {name!r}: its target {target!r} is not callable")
     return value
+
+
+def lazy_face(
+    package: str, sources: Mapping[str, str]
+) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
+    """Return the ``__getattr__`` and ``__dir__`` of a package's lazy face (PEP 562).
+
+    A family's ``__init__`` hands on the names of its modules without importing
+    them: ``__getattr__, __dir__ = lazy_face(__name__, _SOURCES)``, where
+    ``_SOURCES`` maps each name to the submodule that defines it; a name is
+    imported from there when it is first asked for.
+    """
+
+    def attribute(name: str) -> Any:
+        source = sources.get(name)
+        if source is None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        return getattr(importlib.import_module(f"{package}.{source}"), name)
+
+    def names() -> list[str]:
+        return sorted({*vars(sys.modules[package]), *sources})
+
+    return attribute, names

@@ -3,7 +3,7 @@
 The package's modules, each one idea:
 
 * ``families`` — :class:`Limits`: the velocity, position and acceleration families;
-* ``box`` — :class:`Bounds`, the box lower ≤ v ≤ upper, and its fill every tick;
+* ``box`` — :class:`Bounds`, the box lower ≤ v ≤ upper, and :class:`TickLimits`, which fills it;
 * ``kernel`` — the compiled loop of that fill.
 
 (``mmqp.bound`` is the optimal-control energy bound, another thing.)
@@ -14,8 +14,9 @@ imports :mod:`mmqp.limits.families` and what it needs, nothing else.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from ..registry import lazy_face
 
 if TYPE_CHECKING:
     from .box import Bounds, TickLimits
@@ -40,14 +41,4 @@ _SOURCES = {
     "default_accel_limit": "families",
 }
 
-
-def __getattr__(name: str) -> Any:
-    """Import the submodule that defines ``name`` and return it (PEP 562)."""
-    source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{source}"), name)
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy_face(__name__, _SOURCES)

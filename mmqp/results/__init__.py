@@ -15,8 +15,9 @@ imports :mod:`mmqp.results.run` and what it needs, nothing else.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from ..registry import lazy_face
 
 if TYPE_CHECKING:
     from .columns import COLUMNS, CSV_COLUMNS, Column
@@ -58,14 +59,4 @@ _SOURCES = {
     "write_report": "report_html",
 }
 
-
-def __getattr__(name: str) -> Any:
-    """Import the submodule that defines ``name`` and return it (PEP 562)."""
-    source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{source}"), name)
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy_face(__name__, _SOURCES)

@@ -17,8 +17,9 @@ imports :mod:`mmqp.robot.spec` and what it needs, nothing else.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from ..registry import lazy_face
 
 if TYPE_CHECKING:
     from .actuator_estimate import estimate_actuators
@@ -94,14 +95,4 @@ _SOURCES = {
     "urdf_problems": "urdf_check",
 }
 
-
-def __getattr__(name: str) -> Any:
-    """Import the submodule that defines ``name`` and return it (PEP 562)."""
-    source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{source}"), name)
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy_face(__name__, _SOURCES)
