@@ -14,7 +14,8 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from mmqp.cli import main
-from mmqp.energy_terms import ENERGY_TERMS
+from mmqp.energy.scopes import BUS, SCOPES
+from mmqp.energy.terms import ENERGY_TERMS
 from mmqp.errors import ConfigError
 from mmqp.experiments.compare import (
     CONSTANT_SPEED_LAWS,
@@ -36,11 +37,10 @@ from mmqp.experiments.compare_savings import (
     headline_cells,
     saving_breakdown,
 )
-from mmqp.io import load_run, save_run
-from mmqp.report_html import PNG_SIGNATURE
-from mmqp.scopes import BUS, SCOPES
-from mmqp.speed_energy_ident import cache_key
-from mmqp.speed_energy_model import PowerModel
+from mmqp.results.io import load_run, save_run
+from mmqp.results.report_html import PNG_SIGNATURE
+from mmqp.speed.energy.ident import cache_key
+from mmqp.speed.energy.model import SpeedPowerModel
 
 PATH = "circle"
 DISTANCE = 1.0
@@ -49,7 +49,7 @@ VARIANTS = ("pinv", "qp-energy")
 
 #: The energy law's power model for these tests: the fit quoted in issue 12
 #: (P = 44.9 + 122.4 v + 90.5 v² W), cached so that no identification runs here.
-MODEL = PowerModel(p0=44.9, c1=122.4, c2=90.5, mass=60.0)
+MODEL = SpeedPowerModel(p0=44.9, c1=122.4, c2=90.5, mass=60.0)
 
 
 @pytest.fixture(scope="module")

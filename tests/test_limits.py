@@ -9,10 +9,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-import mmqp.limits as limits_module
+import mmqp.limits.families as limits_module
 from mmqp.actuators import load_actuator_table
 from mmqp.errors import ActuatorError, ParameterError
-from mmqp.limits import (
+from mmqp.limits.box import Bounds
+from mmqp.limits.families import (
     ACCEL_RISE_TIME,
     ACCEL_SAMPLES,
     ACCEL_SEED,
@@ -20,7 +21,6 @@ from mmqp.limits import (
     Limits,
     default_accel_limit,
 )
-from mmqp.resolve import Bounds
 
 T0 = 0.05
 seeds = st.integers(min_value=0, max_value=2**32 - 1)

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mmqp.posture_polish import difference_gradient, polish
 from mmqp.secondary import search_posture
+from mmqp.secondary.polish import difference_gradient, polish
 
 #: A quartic bowl with one stiff and one nearly flat direction (curvatures 900 and 5e-4,
 #: as the paper robot's q_dm cost), its minimum at X_STAR.

@@ -13,25 +13,25 @@ from mmqp.build import build
 from mmqp.cli import main
 from mmqp.config import load_scenario
 from mmqp.errors import ConfigError
-from mmqp.presets import load_path
+from mmqp.path.presets import load_path
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
-from mmqp.speed_energy import energy_law, platform_curvature
-from mmqp.speed_energy_budget import BudgetError, budget_cap, paper_error, predicted_rms
-from mmqp.speed_energy_error import (
+from mmqp.speed.energy.budget import BudgetError, budget_cap, paper_error, predicted_rms
+from mmqp.speed.energy.error import (
     ErrorFit,
     ErrorModel,
     ErrorSample,
     error_features,
     fit_error_model,
 )
-from mmqp.speed_energy_ident import cache_key, identify_all
-from mmqp.speed_energy_model import IdentificationError, PowerModel
+from mmqp.speed.energy.ident import cache_key, identify_all
+from mmqp.speed.energy.law import energy_law, platform_curvature
+from mmqp.speed.energy.model import IdentificationError, SpeedPowerModel
 
 # Coefficients of the order identified on the paper robot (docs/energy-law.md).
 KNOWN = ErrorModel(e0=2e-5, e1=1e-4, e2=3e-3, e3=6e-5)
 FIT = ErrorFit(KNOWN, KNOWN, 5e-5, 1e-4, 20)
-POWER = PowerModel(p0=43.7, c1=64.6, c2=134.7, d1=10.3, d2=-5.6, mass=23.4)
+POWER = SpeedPowerModel(p0=43.7, c1=64.6, c2=134.7, d1=10.3, d2=-5.6, mass=23.4)
 
 
 def _samples(model: ErrorModel, noise: float, seed: int) -> list[ErrorSample]:

@@ -11,9 +11,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from ..errors import ConfigError, MmqpError
-from ..limits import default_accel_limit
+from ..limits.families import default_accel_limit
 from ..plant.drive import build_drive
 from ..plant.ground import ground_forces
+from ..plant.tracking import DynamicTracking
 from .casadi_import import require_casadi
 from .model import ReducedModel
 from .problem import BoundLimits, BoundSettings, BoundSolution, solve_bound
@@ -22,7 +23,7 @@ from .warm import warm_run, warm_trajectory
 
 if TYPE_CHECKING:
     from ..build import Simulation
-    from ..run import Run
+    from ..results.run import Run
     from ..scenario import Scenario
 
 __all__ = [
@@ -69,8 +70,16 @@ class BoundResult(NamedTuple):
 
 
 def reduced_model(sim: Simulation) -> ReducedModel:
-    """The reduced model of a built simulation on the dynamic plant (its own constants)."""
+    """The reduced model of a built simulation on the dynamic plant (its own constants).
+
+    Raises:
+        ConfigError: The simulation is on another plant.
+    """
     tracking = sim.tracking
+    if not isinstance(tracking, DynamicTracking):
+        raise ConfigError(
+            f"plant = {sim.scenario.plant!r} is not accepted for the bound; accepted: dynamic"
+        )
     plant = tracking.plant
     drive = build_drive(sim.robot, plant.table, plant.options)
     ground = ground_forces(drive, plant.wheel_loads(sim.q0))

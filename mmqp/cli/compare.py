@@ -20,6 +20,7 @@ from ._shared import (
     add_option,
     scenario_overrides,
 )
+from .commands import COMMANDS
 
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
@@ -38,7 +39,7 @@ def _add_compare_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]
 
     p = sub.add_parser(
         "compare",
-        help="the matrix: who saves energy against the paper's law, and where it comes from",
+        help=COMMANDS["compare"].help,
         description=(
             f"Run the comparison matrix: resolver variants {', '.join(VARIANT_NAMES)} x speed "
             f"laws {', '.join(SPEED_LAWS)} x paths {', '.join(PATHS)}, each to the same "
@@ -123,7 +124,7 @@ def _add_uncertainty_flags(p: argparse.ArgumentParser) -> None:
 def _add_sweep_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "sweep",
-        help="run a grid or random sweep over scenario keys, in parallel and resumable",
+        help=COMMANDS["sweep"].help,
         description=(
             "Expand SPEC.toml (a [base] scenario, a [grid] of values and/or seeded [random] "
             "samples over any scenario keys; see examples/sweep_gains.toml) and run its cells "
@@ -180,7 +181,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         write_compare,
     )
     from ..experiments.compare_drawing import FigureDrawer
-    from ..outputs import check_results_folder
+    from ..files.outputs import check_results_folder
 
     fields = load_scenario_fields(args.config) if args.config is not None else {}
     overrides = scenario_overrides(args)  # --robot and --distance, if typed
@@ -283,9 +284,9 @@ def _uncertainty_samples(args: argparse.Namespace) -> int | None:
 
 def _uncertainty_table(robot: str) -> Any:
     """The robot's actuator table, whose [estimated] entries are the factors."""
-    from ..actuators import load_actuator_table
+    from ..actuators.table import load_actuator_table
     from ..errors import ConfigError
-    from ..robot import robot_spec
+    from ..robot.spec import robot_spec
 
     spec = robot_spec(robot)
     if spec.actuator_table is None:

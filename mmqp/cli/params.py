@@ -8,6 +8,7 @@ from pathlib import Path as FilePath
 
 from ..errors import ConfigError
 from ._shared import EXIT_OK, _DefaultsFormatter
+from .commands import COMMANDS
 
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
@@ -16,7 +17,7 @@ __all__: list[str] = []
 def _add_params_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "params",
-        help="list the energy model's constants, their sources and the estimated ranges",
+        help=COMMANDS["params"].help,
         description=(
             "List every constant of a robot's actuator table (bus, drive, platform and "
             "ground, each servo) with its value, unit and provenance: sourced (the "
@@ -47,10 +48,10 @@ def _add_params_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser])
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
-    from ..actuators import load_actuator_table
-    from ..param_sets import check_parameter_set, parameter_table
-    from ..params import format_parameters, parameter_rows, parameters_document
-    from ..robot import robot_spec
+    from ..actuators.constants import format_parameters, parameter_rows, parameters_document
+    from ..actuators.param_sets import check_parameter_set, parameter_table
+    from ..actuators.table import load_actuator_table
+    from ..robot.spec import robot_spec
 
     if args.table is not None:
         origin = str(args.table)

@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from ._shared import EXIT_BAD_INPUT, EXIT_OK
+from .commands import COMMANDS
 
 __all__ = ["add_robots_parser"]
 
@@ -15,7 +16,7 @@ def add_robots_parser(sub: Any) -> None:
     """Add the ``robots`` sub-command to the ``mmqp`` parser's sub-parsers ``sub``."""
     p = sub.add_parser(
         "robots",
-        help="list the robots mmqp knows by name, or check a robot file",
+        help=COMMANDS["robots"].help,
         description=(
             "List the robots that --robot accepts by name, with their joints. Any robot file "
             "(robot.toml beside a URDF, docs/own-robot.md) is accepted by --robot too; "
@@ -33,7 +34,8 @@ def add_robots_parser(sub: Any) -> None:
 def _cmd_robots(args: argparse.Namespace) -> int:
     if args.check is not None:
         return _check(args.check)
-    from ..robot import ROBOTS, load_robot
+    from ..robot.robot import load_robot
+    from ..robot.spec import ROBOTS
 
     for entry in ROBOTS.entries():  # the shipped robots, then those of plugins
         robot = load_robot(entry.name)
@@ -50,7 +52,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _check(path: str) -> int:
-    from ..robot_report import check_robot_file
+    from ..robot.report import check_robot_file
 
     result = check_robot_file(path)
     if isinstance(result, list):

@@ -18,9 +18,10 @@ from ._shared import (
     add_scenario_options,
     scenario_overrides,
 )
+from .commands import COMMANDS
 
 if TYPE_CHECKING:
-    from ..run import Run
+    from ..results.run import Run
 
 __all__ = ["RUN_DESCRIPTION", "format_summary"]
 
@@ -34,10 +35,19 @@ RUN_DESCRIPTION = (
 )
 
 
+def _add_presets_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "presets",
+        help=COMMANDS["presets"].help,
+        description="List the shipped path presets with their formulas and lengths.",
+    )
+    p.set_defaults(func=_cmd_presets)
+
+
 def _add_run_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "run",
-        help="simulate one scenario and save its Run",
+        help=COMMANDS["run"].help,
         description=RUN_DESCRIPTION,
         formatter_class=_DefaultsFormatter,
     )
@@ -131,7 +141,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     from ..build import build
     from ..config import compose_scenario
-    from ..outputs import check_output_folder
+    from ..files.outputs import check_output_folder
     from ..sim import simulate
 
     out = args.out or FilePath("runs") / time.strftime("run-%Y%m%d-%H%M%S")
@@ -166,7 +176,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         bar.close()
     where = _save(run, out)
     if args.plots and where == out:
-        from ..plots import plot_errors, plot_top_view, plot_velocities
+        from ..results.plots import plot_errors, plot_top_view, plot_velocities
 
         label = f"{scenario.resolver} ({scenario.weights}), {scenario.speed_law} law"
         plot_top_view([(label, run)], out / "top_view.png")
@@ -207,8 +217,8 @@ def _exit_code(run: Run, moved: bool) -> int:
 def _save(run: Run, out: FilePath) -> FilePath:
     """Save ``run`` in ``out``; if that fails, in a fallback folder, and say so."""
     from ..errors import RunFileError
-    from ..io import save_run
-    from ..outputs import fallback_folder
+    from ..files.outputs import fallback_folder
+    from ..results.io import save_run
 
     try:
         save_run(run, out)
@@ -225,7 +235,7 @@ def _save(run: Run, out: FilePath) -> FilePath:
 
 
 def _cmd_presets(args: argparse.Namespace) -> int:
-    from ..presets import PRESET_DOCS, PRESET_NAMES, preset
+    from ..path.presets import PRESET_DOCS, PRESET_NAMES, preset
 
     for name in PRESET_NAMES:
         path = preset(name)

@@ -1,4 +1,4 @@
-"""``mmqp view``: Runs in the browser (the ``viz`` package, imported lazily)."""
+"""``mmqp view``: Runs in the browser (:mod:`mmqp.viz`, imported lazily)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from typing import Any
 
 from ..errors import MmqpError
 from ._shared import EXIT_OK, _DefaultsFormatter
+from .commands import COMMANDS
 
 #: The parser and command functions are private: ``mmqp.cli`` assembles them.
 __all__: list[str] = []
@@ -17,7 +18,7 @@ __all__: list[str] = []
 def _add_view_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "view",
-        help="show one or two Runs in the browser (meshcat): ghosts, traces, playback",
+        help=COMMANDS["view"].help,
         description=(
             "Show a Run, or two in one scene, in meshcat: the robot from its URDF, the "
             "desired path (black), each Run's end-effector trace and platform trace (its "
@@ -63,18 +64,18 @@ def _add_view_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from ..outputs import check_output_file
+    from ..files.outputs import check_output_file
 
     if args.html is not None:
         check_output_file(args.html, "--html")  # before any work (exit 2)
     try:
-        import viz
+        from .. import viz
     except ImportError as exc:
         raise MmqpError(
             f"mmqp view needs the viewer package viz and meshcat ({exc}); "
             "install them with `pip install mmqp[viz]`"
         ) from exc
-    from ..io import load_run
+    from ..results.io import load_run
 
     runs = [load_run(path) for path in (args.run, args.run2) if path is not None]
     labels = viz.default_labels(runs)
@@ -89,7 +90,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         size = out.stat().st_size / 1e6
         print(f"wrote {out} ({size:.1f} MB): opens offline in any browser, no server needed")
         return EXIT_OK
-    from viz.live import sigterm_as_interrupt
+    from ..viz.live import sigterm_as_interrupt
 
     try:
         with sigterm_as_interrupt(), viz.LiveViewer(scene, port=args.port) as viewer:
@@ -103,7 +104,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 def _write_html(viz: Any, scene: Any, path: FilePath) -> FilePath:
     """Write the page at ``path``; if that fails, under the temporary folder, and say so."""
-    from ..outputs import fallback_folder
+    from ..files.outputs import fallback_folder
 
     try:
         return viz.write_html(scene, path)

@@ -64,7 +64,8 @@ import numpy as np
 
 from ..checks import check_choice, check_integer, check_number, reject
 from ..errors import ParameterError
-from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver, Status
+from ..limits.box import Bounds
+from .base import FALLBACKS, NoSolutionFound, Resolution, Resolver, Status
 from .mpc_model import Prediction, predict
 from .mpc_options import (
     DEFAULT_HORIZON,
@@ -78,10 +79,10 @@ from .mpc_qp import INFINITY, HorizonQP, TaskRows
 from .pseudoinverse import PseudoInverse
 
 if TYPE_CHECKING:
-    from ..path import Path, PathSample
-    from ..robot import Robot
+    from ..path.path import Path, PathSample
+    from ..robot.robot import Robot
     from ..scenario import Scenario
-    from ..speed import SpeedLaw
+    from ..speed.base import SpeedLaw
     from .base import ControllerContext
 
 __all__ = [
@@ -434,7 +435,7 @@ def progress_terms(scenario: Scenario, robot: Robot) -> tuple[float, float]:
     p0/v_ref and its quadratic loss c2·v_ref (the speed-linear loss c1 is paid
     per metre whenever it is driven, so it does not price the timing).
     """
-    from ..speed_energy_prior import prior_model
+    from ..speed.energy.prior import prior_model
 
     source = (
         scenario if scenario.online_prior == "table" else scenario.replace(online_prior="ident")
@@ -458,7 +459,7 @@ def from_scenario(scenario: Scenario, robot: Robot) -> RecedingHorizon:
         ConfigError: ``mpc_speed`` chooses the timing and the robot has no power
             model (no actuator table, nothing identified).
     """
-    from ..weights import scenario_weights
+    from .weights import scenario_weights
 
     step_lengths(scenario.mpc_horizon, scenario.mpc_steps, scenario.T0)
     fixed = scenario.mpc_speed == "law" or scenario.mpc_steps == 1  # no later step to time

@@ -63,6 +63,7 @@ import qpsolvers
 
 from ..checks import check_choice, check_flag, check_number, reject
 from ..errors import ParameterError
+from ..limits.box import Bounds
 from .backends import (
     BACKEND_ALIASES,
     BACKEND_SETTINGS,
@@ -75,14 +76,14 @@ from .backends import (
     resolve_backend,
     solve_with_qpsolvers,
 )
-from .base import FALLBACKS, Bounds, NoSolutionFound, Resolution, Resolver, Status
+from .base import FALLBACKS, NoSolutionFound, Resolution, Resolver, Status
 from .native import DAQP_EXITFLAGS, solve_daqp
 from .natives import solve_native
 from .pseudoinverse import PseudoInverse
 from .workspace import Workspace
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.robot import Robot
     from ..scenario import Scenario
 
 __all__ = [
@@ -475,7 +476,7 @@ def from_scenario(scenario: Scenario, robot: Robot) -> WeightedQP:
 
     Registered as the resolver ``qp``.
     """
-    from ..weights import scenario_weights
+    from .weights import scenario_weights
 
     return WeightedQP(
         weights=scenario_weights(scenario, robot),
