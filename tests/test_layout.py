@@ -37,6 +37,12 @@ def test_layout_has_no_problem():
     assert not found, "\n".join(found)
 
 
+def test_the_spine_is_short():
+    """At most 14 modules at the top of mmqp/; every family of modules is a folder."""
+    top = sorted(p.stem for p in (ROOT / "mmqp").glob("*.py"))
+    assert len(top) <= 14, top
+
+
 def test_checker_finds_a_cycle():
     checker = _checker()
     assert checker._cycles({"a": {"b"}, "b": {"a"}, "c": {"a"}}) == [["a", "b"]]
