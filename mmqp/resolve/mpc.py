@@ -3,7 +3,7 @@
 Each tick plans N steps (the first T0 long, the other N − 1 sharing the rest of
 the horizon H) of the command v = [u, ω, q̇_arm] and applies the first. The plan
 minimises the energy weighting's quadratic motor losses ½ (v − v0)ᵀ W (v − v0)
-(:mod:`mmqp.weights`), summed over the steps in proportion to their length,
+(:mod:`mmqp.resolve.weights`), summed over the steps in proportion to their length,
 with the end-effector task as a constraint at every step:
 
 * step 0: this tick's J v_0 = b exactly (eq. 7, what ``qp`` solves), within
@@ -429,7 +429,7 @@ def progress_terms(scenario: Scenario, robot: Robot) -> tuple[float, float]:
 
     From the offline identification of the scenario's robot and parameter set
     (run once, then cached), or the actuator-table estimate when ``online_prior``
-    is ``table`` (:func:`mmqp.speed_energy_prior.prior_model`), so that the price
+    is ``table`` (:func:`mmqp.speed.energy.prior.prior_model`), so that the price
     does not depend on what the cache already holds: a metre the horizon does not
     cover is driven later at v_ref = v_max, costing its time-proportional draw
     p0/v_ref and its quadratic loss c2·v_ref (the speed-linear loss c1 is paid
