@@ -26,6 +26,11 @@ except SystemExit as exc:
 print(json.dumps([code, sorted(m for m in sys.modules if m.split(".")[0] == "mmqp")]))
 """
 
+#: Most mmqp modules ``mmqp run`` (dynamic plant) may import: 67 modules of code and
+#: 14 package faces (``__init__``), one per family on the run's path (108 before the
+#: families had folders, when the parser pulled in experiments/ and bound/).
+RUN_MODULE_BUDGET = 81
+
 #: Packages that only their own commands may import.
 STUDIES = ("mmqp.experiments", "mmqp.bound", "mmqp.benchmarks", "mmqp.viz")
 
@@ -61,6 +66,7 @@ def test_run_imports_no_study(tmp_path, plant):
     modules = _imported(args, tmp_path)
     assert not _studies(modules), _studies(modules)
     assert (tmp_path / "r" / "run.npz").exists()
+    assert len(modules) <= RUN_MODULE_BUDGET, len(modules)
 
 
 def test_the_top_help_names_every_command_and_imports_none(tmp_path):

@@ -28,8 +28,6 @@ from typing import Any
 
 import numpy as np
 
-from ..files.tempdirs import private_folder
-
 __all__ = [
     "CHUNK_TICKS",
     "SPILL_PREFIX",
@@ -216,6 +214,8 @@ class TickLog:
     def _spill(self) -> None:
         """Append the buffered rows to the raw column files; empty the buffer."""
         if self._folder is None:
+            from ..files.tempdirs import private_folder  # only a long run spills
+
             self._folder = private_folder(SPILL_PREFIX, self._where)
             # removed if the run ends without handing its arrays on (an exception)
             self._cleanup = weakref.finalize(self, shutil.rmtree, str(self._folder), True)
