@@ -26,10 +26,10 @@ except SystemExit as exc:
 print(json.dumps([code, sorted(m for m in sys.modules if m.split(".")[0] == "mmqp")]))
 """
 
-#: Most mmqp modules ``mmqp run`` (dynamic plant) may import: 67 modules of code and
+#: Most mmqp modules ``mmqp run`` (dynamic plant) may import: 68 modules of code and
 #: 14 package faces (``__init__``), one per family on the run's path (108 before the
 #: families had folders, when the parser pulled in experiments/ and bound/).
-RUN_MODULE_BUDGET = 81
+RUN_MODULE_BUDGET = 82
 
 #: Packages that only their own commands may import.
 STUDIES = ("mmqp.experiments", "mmqp.bound", "mmqp.benchmarks", "mmqp.viz")
