@@ -26,7 +26,7 @@ import logging
 import math
 from collections.abc import Callable
 from pathlib import Path as FilePath
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -37,9 +37,7 @@ from .curvature import curvature_profile, unit_axis
 from .pointset import CLOSED_GAP_FACTOR as CLOSED_GAP_FACTOR  # defined here before
 from .pointset import DUPLICATE_TOLERANCE, MIN_POINTS, distinct_points, measure, read_points
 from .sample import SampleTuple, interpolate, nearest_sample
-
-if TYPE_CHECKING:
-    from .smoothing import Smoothing
+from .smoothing import Smoothing, log_smoothing, smooth_points
 
 __all__ = [
     "DEFAULT_AHEAD",
@@ -190,15 +188,11 @@ class Path:
         axis = unit_axis(reference_axis)
         smoothing = None
         if _wants_smoothing(noise, pts.shape[0], str(name)):
-            from .smoothing import smooth_points  # only measured points are smoothed
-
             smoothing = smooth_points(pts, closed, noise)
             pts = smoothing.points
             closed, seg, s, length = measure(pts, closed)
         profile = curvature_profile(pts, seg, closed, axis)
         if smoothing is not None:
-            from .smoothing import log_smoothing
-
             log_smoothing(str(name), smoothing, float(np.max(profile.curvature)))
         cusp = profile.cusp
         if np.any(cusp):
