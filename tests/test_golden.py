@@ -27,7 +27,6 @@ cell's energy; after, 6e-11 of it outside the mpc cells and 1.4e-9 inside.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import os
@@ -36,6 +35,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from helpers.tools import load_tool
 
 ROOT = Path(__file__).resolve().parents[1]
 RELATIVE = 1e-9
@@ -58,12 +59,7 @@ MACHINE_VARIANTS = {
 
 
 def _recorder():
-    spec = importlib.util.spec_from_file_location(
-        "record_golden", ROOT / "tools" / "record_golden.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_tool("record_golden")
 
 
 def _close(expected: float, actual: float, relative: float, floor: float) -> bool:

@@ -8,22 +8,18 @@ polished (docs/reproducibility.md) they moved by up to 53 %.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 
+from helpers.tools import load_tool
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location(
-        "check_sensitivity", ROOT / "tools" / "check_sensitivity.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_tool("check_sensitivity")
 
 
 @pytest.mark.slow
