@@ -43,10 +43,25 @@ def test_quick_compare_writes_every_output_and_they_agree_with_the_runs(tmp_path
     printed = capsys.readouterr().out
     assert "saving" in printed and "wall time" in printed
     cells = len(QUICK_PATHS) * len(SPEED_LAWS) * len(VARIANT_NAMES)
+    # the verdict first, in 100 columns; then the default table, in 120
+    lines = printed.splitlines()
+    assert lines[0].startswith("verdict:")
+    assert max(len(line) for line in lines[:25]) <= 100, "\n".join(lines[:25])
+    rules = [k for k, line in enumerate(lines) if line and set(line) == {"-"}]
+    table = lines[rules[0] - 1 : rules[-1] + 3]  # its title to its legend
+    assert max(len(line) for line in table) <= 120, "\n".join(table)
+    for path in QUICK_PATHS:
+        assert any(line.startswith(f"{path}: paper law pinv + roc") for line in lines[:20])
 
     rows = read_csv(out / "compare.csv")
     report = json.loads((out / "compare.json").read_text())
     text = (out / "compare.txt").read_text()
+    verdict = lines[: lines.index("")]
+    assert text.splitlines()[: len(verdict)] == verdict  # the same verdict at the top of the file
+    assert "lim worst" in text and "lim worst" not in printed  # the file keeps every column
+    assert report["verdict"]["text"][0] == lines[0]
+    assert set(report["verdict"]["paths"]) == set(QUICK_PATHS)
+    assert "<h2>Verdict</h2>" in (out / "report.html").read_text()
     assert len(rows) == len(report["cells"]) == cells
     assert report["format"] == "mmqp-compare" and report["wall_time_s"] > 0
     for package in ("mmqp", "pin", "numpy", "qpsolvers", "python"):

@@ -90,6 +90,9 @@ def _add_compare_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]
     p.add_argument("--bounds", type=FilePath, default=None, metavar="DIR",
                    help="bound Runs (saved by mmqp bound: one Run folder or a folder of "
                    "them): adds each cell's energy per metre over its path's bound's")  # fmt: skip
+    p.add_argument("--table", choices=("narrow", "wide"), default="narrow",
+                   help="the terminal's table: narrow (within 120 columns: energy, saving, "
+                   "fairness, errors, time) or wide (every column, as in compare.txt)")  # fmt: skip
     p.add_argument("--no-plots", dest="plots", action="store_false", help="skip the PNGs")
     p.add_argument(
         "--no-progress", dest="progress", action="store_false", help="hide the progress bar"
@@ -217,22 +220,29 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     extra: list[Any] = []
     unc_files: dict[str, Any] = {}
     intervals = None
+    bands = None
     failed = bool(result.failed)
     if samples and table is not None:
+        from ..experiments.uncertainty_output import paper_bands
+
         unc, unc_files, intervals = _run_intervals(args, result, out, table, samples, extra)
+        bands = paper_bands(unc)
         failed = failed or bool(unc.failed)
     files = {
         **write_compare(result, plots=args.plots, extra=extra, figures=figures,
-                        intervals=intervals),
+                        intervals=intervals, bands=bands),
         **unc_files,
     }  # fmt: skip
-    print(format_compare_table(result, intervals))
+    print(format_compare_table(result, intervals, layout=args.table, bands=bands))
     if samples and table is not None:
         from ..experiments.uncertainty_output import format_uncertainty
 
         print("\n" + format_uncertainty(unc))
     saved = sum(1 for row in result.rows if row.run_dir)
-    print(f"\nwritten to {out}/: {', '.join(files)}, runs/ ({saved} Runs)")
+    plots = [name for name in files if name.startswith("plots/")]
+    named = [name for name in files if not name.startswith("plots/")]
+    figures_text = f", plots/ ({len(plots)} PNGs)" if plots else ""
+    print(f"\nwritten to {out}/: {', '.join(named)}{figures_text}, runs/ ({saved} Runs)")
     return EXIT_FAILED if failed else EXIT_OK
 
 

@@ -21,9 +21,12 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path as FilePath
+from types import MappingProxyType
 from typing import Any
 
+from ..checks import one_of, reject
 from ..energy.scopes import BUS, HEADLINE_SCOPE, SCOPES, scope_label
+from ..errors import ConfigError
 from ..files.atomic import atomic_write, write_json
 from ..results.report_html import Figure, Section, Table, write_report
 from ..scenario import Scenario
@@ -37,7 +40,10 @@ from .compare_savings import (
     FAIR_RMS_RATIO,
     GROUP_LABELS,
     SAVING_GROUPS,
+    baselines_of,
+    best_savers,
 )
+from .compare_verdict import format_verdict, verdict_document
 from .tabular import csv_text, text_table
 
 __all__ = [
@@ -46,21 +52,27 @@ __all__ = [
     "COMPARE_FORMAT",
     "COMPARE_VERSION",
     "CSV_FIELDS",
+    "MARKS",
+    "MARK_LEGEND",
+    "NARROW_COLUMNS",
     "NO_INTERVALS",
     "TABLE_COLUMNS",
+    "TABLE_LAYOUTS",
     "breakdown_rows",
     "compare_csv",
     "compare_document",
     "format_breakdown",
     "format_compare_table",
+    "row_marks",
     "write_compare",
 ]
 
 #: Identifies compare.json files.
 COMPARE_FORMAT = "mmqp-compare"
 
-#: Version of the compare.json layout (2: the baselines, fairness, breakdown, bounds).
-COMPARE_VERSION = 2
+#: Version of the compare.json layout (2: the baselines, fairness, breakdown, bounds;
+#: 3: the verdict).
+COMPARE_VERSION = 3
 
 #: What the table says when no interval was computed.
 NO_INTERVALS = (
@@ -100,11 +112,34 @@ TABLE_COLUMNS = (
     ("p99 [µs]", "solve_time_p99", 1e6, "{:.1f}"),
 )
 
+#: Columns of the terminal's default table (``--table narrow``): what a reader compares.
+NARROW_COLUMNS = (
+    ("E [J]", "energy", 1.0, "{:.1f}"),
+    ("J/m", "energy_per_metre", 1.0, "{:.2f}"),
+    ("vs paper", "paper:bus", 100.0, "{:+.2f}%"),
+    ("fair", "fair:short", 1.0, "{}"),
+    ("RMS [mm]", "rms_error", 1e3, "{:.3f}"),
+    ("max [mm]", "max_error", 1e3, "{:.3f}"),
+    ("T [s]", "duration", 1.0, "{:.1f}"),
+)
+
+#: Table layouts of :func:`format_compare_table`: the terminal's default, every column.
+TABLE_LAYOUTS = ("narrow", "wide")
+
+#: Marks of the table's first column: the reference and the best savers (per path).
+MARKS = MappingProxyType({"paper": "=", "fair": "*", "any": "+"})
+
+#: The marks' legend.
+MARK_LEGEND = (
+    "= the paper's law (the reference)  * the best fair saver  + the best saver of all\n"
+    "vs paper: bus saving against the paper's law; fair: yes, or which error is over its limit"
+)
+
 #: The bound's column of the text table, after ``J/m`` (with bounds only).
 BOUND_COLUMN = ("E/bound", "bound:bus", 1.0, "{:.3f}")
 
-#: Leading columns of the text table (path, law, resolver), aligned left.
-_LABEL_COLUMNS = 3
+#: Leading columns of the text table (mark, path, law, resolver), aligned left.
+_LABEL_COLUMNS = 4
 
 #: Metric columns of compare.csv: (column, metric key or ``saving``).
 CSV_FIELDS = (
@@ -178,6 +213,10 @@ def _metric(row: CompareRow, key: str) -> Any:
         return row.saving
     if key == "fair":
         return _fair(row)
+    if key == "fair:short":
+        if row.fairness is None:
+            return None
+        return ", ".join(f.removesuffix(" paper") for f in row.fairness) or "yes"
     if kind == "group":
         basis, _, group = scope.partition(":")
         return (row.breakdown.get(basis) or {}).get(group)
@@ -201,18 +240,37 @@ def _cell_text(row: CompareRow, key: str, scale: float, fmt: str) -> str:
     return fmt.format(value * scale if isinstance(value, (int, float)) else value)
 
 
-def _columns(result: CompareResult) -> tuple[tuple[str, str, float, str], ...]:
+_Column = tuple[str, str, float, str]
+
+
+def _columns(result: CompareResult, layout: str = "wide") -> tuple[_Column, ...]:
+    columns = TABLE_COLUMNS if layout == "wide" else NARROW_COLUMNS
     if not result.bounds:
-        return TABLE_COLUMNS
-    return (*TABLE_COLUMNS[:2], BOUND_COLUMN, *TABLE_COLUMNS[2:])
+        return columns
+    return (*columns[:2], BOUND_COLUMN, *columns[2:])
 
 
-def _table_rows(result: CompareResult) -> tuple[list[str], list[list[str]]]:
-    columns = _columns(result)
-    header = ["path", "law", "resolver", *(c[0] for c in columns)]
+def row_marks(result: CompareResult) -> dict[str, str]:
+    """Return cell id → its mark (:data:`MARKS`): the paper law, best fair saver, best saver."""
+    marks: dict[str, str] = {}
+    for path, base in baselines_of(result.rows).items():
+        if base.paper is not None:
+            marks[base.paper.cell.id] = MARKS["paper"]
+        savers = best_savers(result.rows)[path]
+        for kind in ("any", "fair"):  # the fair mark wins when one cell is both
+            row = getattr(savers, kind)
+            if row is not None:
+                marks[row.cell.id] = MARKS[kind]
+    return marks
+
+
+def _table_rows(result: CompareResult, layout: str = "wide") -> tuple[list[str], list[list[str]]]:
+    columns = _columns(result, layout)
+    marks = row_marks(result)
+    header = ["", "path", "law", "resolver", *(c[0] for c in columns)]
     body = []
     for row in result.rows:
-        cells = [row.cell.path, row.cell.speed_law, row.cell.variant]
+        cells = [marks.get(row.cell.id, ""), row.cell.path, row.cell.speed_law, row.cell.variant]
         if row.status != "completed" and not row.metrics:
             cells += ["failed"] + ["-"] * (len(columns) - 1)
         else:
@@ -259,6 +317,14 @@ def _baseline_lines(result: CompareResult) -> list[str]:
     return lines
 
 
+def _short_baselines(result: CompareResult) -> list[str]:
+    cells = {b: [ids.get(b) or "-" for ids in result.baselines.values()] for b in BASELINES}
+    return [
+        f"paper-law cells (=): {', '.join(cells['paper'])}",
+        f"best constant-speed pinv cells: {', '.join(cells['constant'])}",
+    ]
+
+
 def _title(result: CompareResult) -> str:
     first = _first(result)
     title = (
@@ -282,7 +348,7 @@ def format_breakdown(result: CompareResult) -> str:
     header, body = breakdown_rows(result)
     if not body:
         return "breakdown: no saving against the paper's law to break down"
-    lines = text_table([header, *body], left=_LABEL_COLUMNS)
+    lines = text_table([header, *body], left=3)
     title = (
         "where the bus saving against the paper's law comes from: each group's "
         "(E_paper,g − E_g)/E_paper, adding up to the saving (sum)"
@@ -291,18 +357,39 @@ def format_breakdown(result: CompareResult) -> str:
     return "\n".join([title, *legend, *lines])
 
 
-def format_compare_table(result: CompareResult, intervals: str | None = None) -> str:
-    """Return the matrix as an aligned text table, one block per path and speed law.
+def _short_title(result: CompareResult) -> str:
+    first = _first(result)
+    return (
+        f"the matrix: {first.robot} robot, {first.plant} plant, {len(result.rows)} cells to "
+        f"{first.distance:g} m, v_max {first.v_max:g} m/s (every column: --table wide)"
+    )
+
+
+def format_compare_table(
+    result: CompareResult,
+    intervals: str | None = None,
+    *,
+    layout: str = "wide",
+    bands: Mapping[str, tuple[float, float]] | None = None,
+) -> str:
+    """Return the verdict, then the matrix as an aligned table, one block per path and law.
 
     Args:
         result: The matrix.
-        intervals: The intervals' text (:mod:`~mmqp.experiments.compare_intervals`), or
+        intervals: The intervals' text (:mod:`~mmqp.experiments.uncertainty_output`), or
             None: the table then says that no interval was computed.
+        layout: ``wide`` (every column, with the breakdown: compare.txt) or ``narrow``
+            (:data:`NARROW_COLUMNS`, within 120 columns: the terminal's default).
+        bands: Cell id → the 5–95 % interval of its saving against the paper's law, for
+            the verdict (:func:`~mmqp.experiments.uncertainty_output.paper_bands`).
     """
-    header, body = _table_rows(result)
+    if layout not in TABLE_LAYOUTS:
+        raise reject("table layout", layout, one_of(TABLE_LAYOUTS), error=ConfigError)
+    header, body = _table_rows(result, layout)
     head, *lines = text_table([header, *body], left=_LABEL_COLUMNS)
     rule = "-" * len(head)
-    out = [_title(result), rule, head, rule]
+    title = _title(result) if layout == "wide" else _short_title(result)
+    out = [format_verdict(result, bands), "", title, rule, head, rule]
     previous = None
     for row, line in zip(result.rows, lines, strict=True):
         group = (row.cell.path, row.cell.speed_law)
@@ -311,10 +398,13 @@ def format_compare_table(result: CompareResult, intervals: str | None = None) ->
         previous = group
         out.append(line)
     out.append(rule)
+    out.append(MARK_LEGEND)
     out.append(f"wall time {result.wall_time:.1f} s on {result.workers}")
-    out += _baseline_lines(result)
+    out += _baseline_lines(result) if layout == "wide" else _short_baselines(result)
     out += result.notes
-    out += ["", format_breakdown(result), ""]
+    if layout == "wide":
+        out += ["", format_breakdown(result)]
+    out.append("")
     out.append(intervals if intervals is not None else NO_INTERVALS)
     return "\n".join(out)
 
@@ -356,11 +446,17 @@ def compare_csv(result: CompareResult) -> str:
     return csv_text([*_CSV_HEAD, *(c for c, _ in fields), *_CSV_TAIL], lines)
 
 
-def compare_document(result: CompareResult) -> dict[str, Any]:
-    """Return compare.json's content: settings, versions, machine, notes and every cell."""
+def compare_document(
+    result: CompareResult, bands: Mapping[str, tuple[float, float]] | None = None
+) -> dict[str, Any]:
+    """Return compare.json's content: the verdict, settings, versions, notes and every cell.
+
+    ``bands``: the verdict's intervals (:func:`format_compare_table`).
+    """
     return {
         "format": COMPARE_FORMAT,
         "version": COMPARE_VERSION,
+        "verdict": verdict_document(result, bands),
         "settings": dict(result.settings),
         "versions": dict(result.versions),
         "machine": dict(result.machine),
@@ -419,7 +515,11 @@ def _scenario_text(scenario: Scenario) -> str:
     return "\n".join(f"{k} = {v!r}" for k, v in scenario.to_dict().items())
 
 
-def _sections(result: CompareResult, figures: list[Figure]) -> list[Section]:
+def _sections(
+    result: CompareResult,
+    figures: list[Figure],
+    bands: Mapping[str, tuple[float, float]] | None = None,
+) -> list[Section]:
     header, body = _table_rows(result)
     first = _first(result)
     settings = result.settings
@@ -432,7 +532,9 @@ def _sections(result: CompareResult, figures: list[Figure]) -> list[Section]:
     )
     b_header, b_body = breakdown_rows(result)
     breakdown = format_breakdown(result).splitlines()
+    details = "details: the matrix and the figures below; every Run in runs/<cell id>/"
     sections = [
+        Section("Verdict", preformatted=format_verdict(result, bands, details)),
         Section(
             "The matrix",
             text="\n\n".join([intro, *_baseline_lines(result), *result.notes]),
@@ -467,13 +569,15 @@ def write_compare(
     extra: Sequence[Section] = (),
     figures: Sequence[PNG] | None = None,
     intervals: str | None = None,
+    bands: Mapping[str, tuple[float, float]] | None = None,
 ) -> dict[str, FilePath]:
     """Write the table (txt, CSV, JSON), the PNGs (with ``plots``) and report.html.
 
     ``extra`` sections (e.g. the uncertainty's) go into report.html after the matrix.
     ``figures`` are the PNGs drawn while the matrix ran
     (:class:`~mmqp.experiments.compare_drawing.FigureDrawer`); None draws them now.
-    ``intervals`` is the intervals' text for compare.txt (None: none computed).
+    ``intervals`` is the intervals' text for compare.txt (None: none computed), ``bands``
+    the verdict's intervals (:func:`format_compare_table`).
 
     Returns:
         File name -> path of every file written (the Runs are already in ``runs/``).
@@ -481,12 +585,12 @@ def write_compare(
     folder = result.folder
     files: dict[str, FilePath] = {}
     with atomic_write(folder / "compare.txt") as f:
-        f.write(format_compare_table(result, intervals) + "\n")
+        f.write(format_compare_table(result, intervals, bands=bands) + "\n")
     files["compare.txt"] = folder / "compare.txt"
     with atomic_write(folder / "compare.csv") as f:
         f.write(compare_csv(result))
     files["compare.csv"] = folder / "compare.csv"
-    write_json(folder / "compare.json", compare_document(result))
+    write_json(folder / "compare.json", compare_document(result, bands))
     files["compare.json"] = folder / "compare.json"
     if plots and figures is None:
         figures = draw_all(result)
@@ -498,7 +602,7 @@ def write_compare(
             f.write(png)
         files[f"plots/{name}"] = path
         figures_out.append(Figure(caption, png))
-    sections = _sections(result, figures_out)
+    sections = _sections(result, figures_out, bands)
     write_report(
         folder / "report.html", "mmqp compare", [*sections[:-1], *extra, sections[-1]],
         meta=_meta(result),

@@ -23,7 +23,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path as FilePath
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..energy.scopes import BUS, HEADLINE_SCOPE, SCOPES
 from ..errors import ConfigError
@@ -43,8 +43,10 @@ __all__ = [
     "RUNS_FOLDER",
     "CompareResult",
     "CompareRow",
+    "MirrorPair",
     "annotate",
     "drive_actuators",
+    "mirror_pairs",
     "row_of",
     "run_compare",
     "savings_of",
@@ -243,11 +245,26 @@ def annotate(
     return out, ids, notes
 
 
-def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
-    notes = []
+class MirrorPair(NamedTuple):
+    """The paper's law (``pinv``) against its QP mirror (``qp``) on one path and law.
+
+    Attributes:
+        path: The path.
+        law: The speed law.
+        difference: |E_qp − E_pinv| / |E_pinv| [-].
+        active: Ticks where a bound limited either cell's command (pinv's + qp's).
+    """
+
+    path: str
+    law: str
+    difference: float
+    active: int
+
+
+def mirror_pairs(rows: Sequence[CompareRow]) -> list[MirrorPair]:
+    """Return every path and law with completed, metered ``pinv`` and ``qp`` cells, in order."""
     by_cell = {(r.cell.path, r.cell.speed_law, r.cell.variant): r for r in rows}
-    diffs: list[tuple[str, float, int]] = []
-    bounded: list[tuple[str, float, int]] = []
+    out = []
     for (path, law, variant), row in by_cell.items():
         if variant != "qp":
             continue
@@ -257,9 +274,16 @@ def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
         e_ref, e_qp = ref.value("energy"), row.value("energy")
         if e_ref is None or e_qp is None:
             continue
-        rel = abs(e_qp - e_ref) / abs(e_ref)
         active = (ref.value("saturated_ticks") or 0) + (row.value("saturated_ticks") or 0)
-        (bounded if active else diffs).append((f"{path}/{law}", rel, active))
+        out.append(MirrorPair(path, law, abs(e_qp - e_ref) / abs(e_ref), int(active)))
+    return out
+
+
+def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
+    notes = []
+    pairs = mirror_pairs(rows)
+    diffs = [(f"{p.path}/{p.law}", p.difference, p.active) for p in pairs if not p.active]
+    bounded = [(f"{p.path}/{p.law}", p.difference, p.active) for p in pairs if p.active]
     if diffs:
         worst = max(d[1] for d in diffs)
         notes.append(

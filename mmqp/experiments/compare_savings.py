@@ -46,7 +46,10 @@ __all__ = [
     "SAVING_GROUPS",
     "TERM_GROUPS",
     "Baselines",
+    "BestSavers",
     "baselines_of",
+    "best_savers",
+    "fair_ratio_text",
     "fairness_flags",
     "group_energies",
     "headline_cells",
@@ -162,6 +165,19 @@ def relative_savings(row: Any, base: Any) -> dict[str, float | None]:
     return out
 
 
+def fair_ratio_text(ratio: float, limit: float, digits: int = 2) -> str:
+    """Return ``ratio`` with ``digits`` decimals, or more where fewer would misstate its side.
+
+    A ratio over ``limit`` never prints as the limit or below it (1.104 against 1.1 is
+    ``"1.104"``, not ``"1.10"``), nor one at or under it as above; at most 6 decimals.
+    """
+    for places in range(digits, 7):
+        text = f"{ratio:.{places}f}"
+        if (float(text) > limit) == (ratio > limit):
+            return text
+    return f"{ratio:.6f}"
+
+
 def fairness_flags(row: Any, paper: Any) -> tuple[str, ...] | None:
     """Return the errors of ``row`` that break the fairness rule against ``paper``.
 
@@ -180,7 +196,7 @@ def fairness_flags(row: Any, paper: Any) -> tuple[str, ...] | None:
         if mine is None or theirs is None:
             return None
         if theirs > 0 and mine > limit * theirs:
-            flags.append(f"{name} {mine / theirs:.2f}× paper")
+            flags.append(f"{name} {fair_ratio_text(mine / theirs, limit)}× paper")
         elif theirs == 0 and mine > 0:
             flags.append(f"{name} > 0 where the paper's is 0")
     return tuple(flags)
@@ -224,21 +240,32 @@ def saving_breakdown(
     return {g: (theirs[g] - mine[g]) / total for g in SAVING_GROUPS}
 
 
-def headline_cells(rows: Sequence[Any]) -> tuple[Any, ...]:
-    """Return the cells the intervals sample: per path its baselines and its best savers.
+class BestSavers(NamedTuple):
+    """The best savers of one path against its paper law (annotated rows, or None).
 
-    The best savers are, of the completed cells other than the baselines and other than
-    exact mirrors of the paper's law (|saving| ≤ :data:`MIRROR_SAVING`), the one with
-    the largest bus saving against the paper's law among the fair ones (fairness ``()``)
-    and the one with the largest among all. Cells are returned in the rows' order.
+    Attributes:
+        fair: The largest bus saving among the fair cells (fairness ``()``).
+        any: The largest bus saving among all cells, fair or not.
+    """
+
+    fair: Any
+    any: Any
+
+
+def best_savers(rows: Sequence[Any]) -> dict[str, BestSavers]:
+    """Return path → its best savers against the paper's law, bus scope.
+
+    Candidates are the completed cells other than the path's baselines and other than
+    exact mirrors of the paper's law (|saving| ≤ :data:`MIRROR_SAVING`); of those, the
+    fair one with the largest saving and the one with the largest of all. A path with
+    no candidate has ``BestSavers(None, None)``.
 
     Args:
         rows: Annotated rows (:func:`mmqp.experiments.compare_run.annotate`).
     """
-    chosen: set[str] = set()
-    for base in baselines_of(rows).values():
-        chosen |= {r.cell.id for r in base if r is not None}
-    best: dict[tuple[str, bool], tuple[float, str]] = {}
+    bases = baselines_of(rows)
+    chosen = {r.cell.id for base in bases.values() for r in base if r is not None}
+    best: dict[str, dict[bool, Any]] = {path: {} for path in bases}
     for row in rows:
         saving = row.vs_paper.get(BUS)
         if row.cell.id in chosen or saving is None or abs(saving) <= MIRROR_SAVING:
@@ -246,8 +273,25 @@ def headline_cells(rows: Sequence[Any]) -> tuple[Any, ...]:
         for fair_only in (False, True):
             if fair_only and row.fairness != ():
                 continue
-            key = (row.cell.path, fair_only)
-            if key not in best or saving > best[key][0]:
-                best[key] = (saving, row.cell.id)
-    chosen |= {cell for _, cell in best.values()}
+            held = best[row.cell.path].get(fair_only)
+            if held is None or saving > held.vs_paper[BUS]:
+                best[row.cell.path][fair_only] = row
+    return {p: BestSavers(b.get(True), b.get(False)) for p, b in best.items()}
+
+
+def headline_cells(rows: Sequence[Any]) -> tuple[Any, ...]:
+    """Return the cells the intervals sample: per path its baselines and its best savers.
+
+    The best savers are :func:`best_savers`' (the fair one and the one of all). Cells
+    are returned in the rows' order.
+
+    Args:
+        rows: Annotated rows (:func:`mmqp.experiments.compare_run.annotate`).
+    """
+    chosen = {
+        r.cell.id
+        for group in (*baselines_of(rows).values(), *best_savers(rows).values())
+        for r in group
+        if r is not None
+    }
     return tuple(r.cell for r in rows if r.cell.id in chosen)

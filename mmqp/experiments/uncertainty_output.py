@@ -26,6 +26,7 @@ __all__ = [
     "baseline_intervals_section",
     "format_baseline_intervals",
     "format_uncertainty",
+    "paper_bands",
     "plot_tornado",
     "uncertainty_section",
     "uncertainty_table",
@@ -79,6 +80,16 @@ def format_uncertainty(result: UncertaintyResult) -> str:
     )
     failed = [f"failed: {', '.join(result.failed)}"] if result.failed else []
     return "\n".join([title, *lines, *failed])
+
+
+def paper_bands(result: UncertaintyResult) -> dict[str, tuple[float, float]]:
+    """Return cell id → the 5–95 % interval of its headline saving against the paper's law."""
+    out = {}
+    for cell, bases in result.baselines.items():
+        s = (bases.get("paper") or {}).get(HEADLINE_SCOPE)
+        if s is not None:
+            out[cell] = (s.p05, s.p95)
+    return out
 
 
 def baseline_interval_rows(result: UncertaintyResult) -> tuple[list[str], list[list[str]]]:

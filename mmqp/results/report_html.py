@@ -102,6 +102,7 @@ class Section:
         tables: Tables, in order.
         figures: Figures, after the tables.
         details: (summary, preformatted text) pairs shown collapsed.
+        preformatted: Text shown as is (monospaced, lines kept), before the paragraphs.
     """
 
     title: str
@@ -109,6 +110,7 @@ class Section:
     tables: Sequence[Table] = ()
     figures: Sequence[Figure] = ()
     details: Sequence[tuple[str, str]] = field(default=())
+    preformatted: str = ""
 
 
 def _is_number(text: str) -> bool:
@@ -170,6 +172,8 @@ def render_report(
         parts.append(f'<table class="meta">{rows}</table>')
     for section in sections:
         parts.append(f"<h2>{html.escape(section.title)}</h2>")
+        if section.preformatted:
+            parts.append(f"<pre>{html.escape(section.preformatted)}</pre>")
         for paragraph in section.text.split("\n\n"):
             if paragraph.strip():
                 parts.append(f"<p>{html.escape(paragraph.strip())}</p>")
