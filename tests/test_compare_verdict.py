@@ -12,10 +12,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mmqp.experiments.compare import compare_plan
-from mmqp.experiments.compare_output import MARKS, compare_document, format_compare_table
+from mmqp.experiments.compare_output import compare_document, format_compare_table
 from mmqp.experiments.compare_run import CompareResult, CompareRow, annotate, savings_of
 from mmqp.experiments.compare_savings import FAIR_RMS_RATIO, best_savers, fair_ratio_text
-from mmqp.experiments.compare_verdict import VERDICT_WIDTH, format_verdict, lost_cells
+from mmqp.experiments.compare_verdict import MARKS, VERDICT_WIDTH, format_verdict, lost_cells
 
 DISTANCE = 4.0
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from collections.abc import Sequence
 
@@ -94,6 +95,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         level = (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
         logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+        if args.verbose:  # each cell's warnings logged, in worker processes too
+            from ..experiments.cell_warnings import LOG_EACH
+
+            os.environ.setdefault(LOG_EACH, "1")
         if not getattr(args, "func", None):
             parser.print_help()
             return EXIT_BAD_INPUT

@@ -234,6 +234,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         **unc_files,
     }  # fmt: skip
     print(format_compare_table(result, intervals, layout=args.table, bands=bands))
+    from ..experiments.compare_run import warning_summary
+
+    warned = warning_summary(result.rows)
+    if warned:
+        print("\n" + "\n".join(warned))
     if samples and table is not None:
         from ..experiments.uncertainty_output import format_uncertainty
 

@@ -21,7 +21,6 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path as FilePath
-from types import MappingProxyType
 from typing import Any
 
 from ..checks import one_of, reject
@@ -40,10 +39,8 @@ from .compare_savings import (
     FAIR_RMS_RATIO,
     GROUP_LABELS,
     SAVING_GROUPS,
-    baselines_of,
-    best_savers,
 )
-from .compare_verdict import format_verdict, verdict_document
+from .compare_verdict import MARK_LEGEND, format_verdict, row_marks, verdict_document
 from .tabular import csv_text, text_table
 
 __all__ = [
@@ -52,8 +49,6 @@ __all__ = [
     "COMPARE_FORMAT",
     "COMPARE_VERSION",
     "CSV_FIELDS",
-    "MARKS",
-    "MARK_LEGEND",
     "NARROW_COLUMNS",
     "NO_INTERVALS",
     "TABLE_COLUMNS",
@@ -63,7 +58,6 @@ __all__ = [
     "compare_document",
     "format_breakdown",
     "format_compare_table",
-    "row_marks",
     "write_compare",
 ]
 
@@ -125,15 +119,6 @@ NARROW_COLUMNS = (
 
 #: Table layouts of :func:`format_compare_table`: the terminal's default, every column.
 TABLE_LAYOUTS = ("narrow", "wide")
-
-#: Marks of the table's first column: the reference and the best savers (per path).
-MARKS = MappingProxyType({"paper": "=", "fair": "*", "any": "+"})
-
-#: The marks' legend.
-MARK_LEGEND = (
-    "= the paper's law (the reference)  * the best fair saver  + the best saver of all\n"
-    "vs paper: bus saving against the paper's law; fair: yes, or which error is over its limit"
-)
 
 #: The bound's column of the text table, after ``J/m`` (with bounds only).
 BOUND_COLUMN = ("E/bound", "bound:bus", 1.0, "{:.3f}")
@@ -248,20 +233,6 @@ def _columns(result: CompareResult, layout: str = "wide") -> tuple[_Column, ...]
     if not result.bounds:
         return columns
     return (*columns[:2], BOUND_COLUMN, *columns[2:])
-
-
-def row_marks(result: CompareResult) -> dict[str, str]:
-    """Return cell id → its mark (:data:`MARKS`): the paper law, best fair saver, best saver."""
-    marks: dict[str, str] = {}
-    for path, base in baselines_of(result.rows).items():
-        if base.paper is not None:
-            marks[base.paper.cell.id] = MARKS["paper"]
-        savers = best_savers(result.rows)[path]
-        for kind in ("any", "fair"):  # the fair mark wins when one cell is both
-            row = getattr(savers, kind)
-            if row is not None:
-                marks[row.cell.id] = MARKS[kind]
-    return marks
 
 
 def _table_rows(result: CompareResult, layout: str = "wide") -> tuple[list[str], list[list[str]]]:

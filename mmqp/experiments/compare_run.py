@@ -29,6 +29,7 @@ from ..energy.scopes import BUS, HEADLINE_SCOPE, SCOPES
 from ..errors import ConfigError
 from ..files.provenance import machine, versions
 from ..scenario import Scenario
+from .cell_warnings import warning_lines
 from .compare_bounds import Bound, bound_ratios, match_bound
 from .compare_plan import REFERENCE_VARIANT, CompareCell
 from .compare_savings import (
@@ -50,6 +51,7 @@ __all__ = [
     "row_of",
     "run_compare",
     "savings_of",
+    "warning_summary",
 ]
 
 _EMPTY: Mapping[str, Any] = MappingProxyType({})
@@ -84,6 +86,8 @@ class CompareRow:
         fairness: Fairness flags against the paper law's errors: () fair, None unknown.
         bound_ratio: Scope → energy per metre over the path's bound's (empty without
             bounds; None in a scope without a bound).
+        warnings: The cell's warnings counted by kind (``logger``, first ``message``,
+            ``count``; :mod:`~mmqp.experiments.cell_warnings`).
     """
 
     cell: CompareCell
@@ -100,6 +104,7 @@ class CompareRow:
     breakdown: Mapping[str, Mapping[str, float]] = field(default_factory=lambda: _EMPTY)
     fairness: tuple[str, ...] | None = None
     bound_ratio: Mapping[str, float | None] = field(default_factory=lambda: _EMPTY)
+    warnings: tuple[Mapping[str, Any], ...] = ()
 
     def scope_energy(self, scope: str) -> float | None:
         """Return the cell's energy in one scope [J] (None if not metered)."""
@@ -303,6 +308,23 @@ def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
     return tuple(notes)
 
 
+def warning_summary(rows: Sequence[CompareRow]) -> list[str]:
+    """Return the cells' warnings, one line per cell and kind, with the slack counters."""
+    cells = []
+    for row in rows:
+        if not row.warnings:
+            continue
+        slack, peak = row.value("slack_ticks"), row.value("max_slack")
+        fallback = row.value("fallback_ticks")
+        counters = []
+        if fallback:
+            counters.append(f"fallback ticks {fallback}")
+        if slack is not None and peak:
+            counters.append(f"slack ticks {slack}, max slack {peak:.2g} m/s")
+        cells.append((row.cell.id, row.warnings, ", ".join(counters)))
+    return warning_lines(cells)
+
+
 def row_of(cell: CompareCell, row: Mapping[str, Any]) -> CompareRow:
     """The CompareRow of a runner row (its savings are set later, by :func:`savings_of`)."""
     return CompareRow(
@@ -314,6 +336,7 @@ def row_of(cell: CompareCell, row: Mapping[str, Any]) -> CompareRow:
         saving=None,
         run_dir=row["run"],
         wall_time=float(row["wall_time"]),
+        warnings=tuple(row.get("warnings") or ()),
     )
 
 

@@ -17,6 +17,7 @@ says where along the distance it stopped).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any, NamedTuple
 
 from ..energy.scopes import BUS
@@ -31,11 +32,14 @@ from .compare_savings import (
 )
 
 __all__ = [
+    "MARKS",
+    "MARK_LEGEND",
     "MIRROR_AGREEMENT",
     "VERDICT_WIDTH",
     "PathVerdict",
     "format_verdict",
     "lost_cells",
+    "row_marks",
     "verdict_document",
     "verdict_of",
 ]
@@ -45,6 +49,15 @@ VERDICT_WIDTH = 100
 
 #: Largest relative energy difference at which the QP mirror "agrees" with pinv [-].
 MIRROR_AGREEMENT = 1e-6
+
+#: Marks of the table's first column: the reference and the best savers (per path).
+MARKS = MappingProxyType({"paper": "=", "fair": "*", "any": "+"})
+
+#: The marks' legend.
+MARK_LEGEND = (
+    "= the paper's law (the reference)  * the best fair saver  + the best saver of all\n"
+    "vs paper: bus saving against the paper's law; fair: yes, or which error is over its limit"
+)
 
 #: A 5–95 % interval of a saving: (5th, 95th percentile), fractions.
 Band = tuple[float, float]
@@ -82,6 +95,20 @@ def verdict_of(result: CompareResult) -> list[PathVerdict]:
         )
         for path in bases
     ]
+
+
+def row_marks(result: CompareResult) -> dict[str, str]:
+    """Return cell id → its mark (:data:`MARKS`): the paper law, best fair saver, best saver."""
+    marks: dict[str, str] = {}
+    for path, base in baselines_of(result.rows).items():
+        if base.paper is not None:
+            marks[base.paper.cell.id] = MARKS["paper"]
+        savers = best_savers(result.rows)[path]
+        for kind in ("any", "fair"):  # the fair mark wins when one cell is both
+            row = getattr(savers, kind)
+            if row is not None:
+                marks[row.cell.id] = MARKS[kind]
+    return marks
 
 
 def lost_cells(result: CompareResult) -> list[tuple[CompareRow, str]]:

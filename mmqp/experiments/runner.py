@@ -7,7 +7,8 @@ Every experiment runs its scenarios (cells) here: ``mmqp paper`` in this process
   Scenario) and the folder to save its Run in, or None.
 * :func:`run_cell` is the worker function: it simulates one scenario and returns
   its **row**, a JSON-ready dict (key, scenario, status, error, metrics, summary,
-  run folder, wall time, host, pid, versions). A cell that fails with an mmqp
+  run folder, wall time, host, pid, versions, and its warnings counted by kind:
+  :mod:`~mmqp.experiments.cell_warnings`). A cell that fails with an mmqp
   error (an unreachable path, a QP failure) is a finished cell with status
   ``failed``; anything else (a bug, a lost worker) is not, and propagates.
 * :func:`run_cells` runs tasks and yields a :class:`CellOutcome` per finished
@@ -45,6 +46,7 @@ from ..checks import check_integer, one_of, reject
 from ..errors import ConfigError, MmqpError, SimulationError
 from ..files.provenance import versions
 from ..scenario import Scenario
+from .cell_warnings import tally_warnings
 from .keys import cell_key
 from .lifeline import watch_parent
 
@@ -215,7 +217,9 @@ def _cell(
         "summary": None,
         "run": None,
     }
-    run, error = _simulate(scenario if isinstance(scenario, Scenario) else data, progress)
+    with tally_warnings() as tally:
+        run, error = _simulate(scenario if isinstance(scenario, Scenario) else data, progress)
+    row["warnings"] = tally.records()
     if error is not None:
         row["status"] = "failed"
         row["error"] = f"{type(error).__name__}: {error}"
@@ -253,7 +257,8 @@ def run_cell(
         (``completed``, ``failed``), ``error`` (the message, or None), ``metrics``
         (:func:`metrics_of`), ``summary`` (the full RunSummary dict or None),
         ``run`` (run_dir or None), ``wall_time`` [s], ``host``, ``pid``,
-        ``versions``.
+        ``versions``, ``warnings`` (per kind: ``logger``, first ``message``, ``count``;
+        :func:`~mmqp.experiments.cell_warnings.tally_warnings`).
 
     Raises:
         KeyboardInterrupt: The run was interrupted (Ctrl-C); the cell is not recorded.
