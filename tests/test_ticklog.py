@@ -66,7 +66,11 @@ def reference_summary(a, lap, lower, upper, limit, arm):
     late = a["s_d"] >= lap
     qa = a["q"][:, arm]
     beyond = np.maximum(np.maximum(lower - qa, 0), np.maximum(qa - upper, 0))
+    beyond[beyond <= 1e-9 * np.maximum(np.maximum(np.abs(lower), np.abs(upper)), 1)] = 0
     excess = np.maximum(np.abs(a["v"]) - limit, 0)
+    excess[excess <= 1e-9 * np.maximum(limit, 1)] = 0
+    slack = np.abs(a["slack"]).max(axis=1)
+    slack[slack <= 1e-4] = 0
     return {
         "rms_error": np.sqrt(np.mean(err**2)), "max_error": err.max(),
         "rms_error_after_first_lap": np.sqrt(np.mean(err[late] ** 2)),
@@ -74,9 +78,10 @@ def reference_summary(a, lap, lower, upper, limit, arm):
         "arm_joint_travel": np.abs(a["v"][:, 2:]).sum() * 0.05,
         "limit_violations": int((beyond > 0).any(axis=1).sum()),
         "worst_limit_violation": beyond.max(),
-        "velocity_violations": int((excess > 1e-9 * np.maximum(limit, 1)).any(axis=1).sum()),
+        "velocity_violations": int((excess > 0).any(axis=1).sum()),
         "saturated_ticks": int(a["active"].any(axis=1).sum()),
-        "min_manipulability": a["w"].min(), "max_slack": np.abs(a["slack"]).max(),
+        "min_manipulability": a["w"].min(), "max_slack": slack.max(),
+        "slack_ticks": int((slack > 0).sum()),
         "velocity_rms_error": np.sqrt(np.mean(
             np.linalg.norm(a["v_c"][:-1] - a["v"][1:], axis=1) ** 2)),
         "solve_time_median": np.median(a["solve_time"]),
@@ -112,6 +117,37 @@ def test_a_summary_over_many_chunks_matches_the_whole_array_formulas():
     for key, value in expected.items():
         assert getattr(got, key) == pytest.approx(value, rel=1e-12, abs=0), key
     assert got.ticks == ticks and got.distance == 30.0 and got.laps == 3.0
+
+
+def test_round_off_counts_neither_as_a_violation_nor_towards_the_worst():
+    """Issue 25's run: "slack ticks 0" beside "max slack 1.84e-05", 4.4e-16 rad counted."""
+    ticks = 10
+    shapes = log_shapes(9, 8, 0, metered=False)
+    arrays = {k: np.zeros((ticks, *s), dtype=d) for k, (s, d) in shapes.items()}
+    arrays["status"] = np.full(ticks, Status.code_of(Status.OK), dtype=np.int8)
+    arrays["s_d"] = np.linspace(0.0, 1.0, ticks)
+    lower, upper, limit, arm = -np.ones(6), np.ones(6), np.full(8, 1.5), np.arange(3, 9)
+    arrays["q"][:, 3] = 1.0 + 4.4e-16  # joint 1 at its upper limit, by round-off
+    arrays["v"][:, 0] = 1.5 * (1 + 1e-12)  # the platform at its velocity limit, by round-off
+    arrays["slack"][:, 0] = 1.84e-5  # below SLACK_TICK_TOLERANCE
+    arrays["q"][4, 4] = 1.001  # one real violation
+    arrays["slack"][6, 1] = 2e-3  # one real slack tick
+
+    def summary(a):
+        limits = {"arm_lower": lower, "arm_upper": upper, "velocity_limit": limit}
+        return summarize(
+            a, status="completed", T0=0.05, path_length=1.0, closed=False, arm_index=arm, **limits
+        )
+
+    got = summary(arrays)
+    assert (got.limit_violations, got.velocity_violations, got.slack_ticks) == (1, 0, 1)
+    assert got.worst_limit_violation == pytest.approx(1e-3, rel=1e-9)
+    assert got.worst_velocity_violation == 0.0
+    assert got.max_slack == pytest.approx(2e-3)
+    arrays["q"][4, 4], arrays["slack"][6, 1] = 0.0, 0.0
+    clean = summary(arrays)
+    assert (clean.limit_violations, clean.slack_ticks) == (0, 0)
+    assert clean.worst_limit_violation == 0.0 and clean.max_slack == 0.0
 
 
 @pytest.mark.slow

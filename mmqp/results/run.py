@@ -19,8 +19,14 @@ from .ticklog import iter_chunks
 
 __all__ = ["Run", "RunSummary", "summarize"]
 
-#: Slack above which a tick counts as using it [m/s].
+#: Slack above which a tick counts as using it [m/s]; below it, σ is the solver's
+#: round-off, and counts neither as a slack tick nor towards ``max_slack``.
 SLACK_TICK_TOLERANCE = 1e-4
+
+#: Relative round-off of a limit: an excess of at most this × max(|limit|, 1) over a
+#: position or velocity limit [rad, m or their rates] is round-off of the saturation,
+#: and counts neither as a violation nor towards the worst violation.
+LIMIT_ROUNDOFF = 1e-9
 
 #: Status codes of ticks where the QP fell back (slack retry or pseudo-inverse).
 FALLBACK_CODES = Status.fallback_codes()
@@ -47,14 +53,16 @@ class RunSummary:
         min_manipulability: Smallest w over the run.
         min_arm_manipulability: Smallest w_arm over the run.
         saturated_ticks: Ticks in which a bound limited the command.
-        limit_violations: Ticks in which an arm joint was beyond its position limit.
-        worst_limit_violation: Largest excursion beyond a position limit [rad or m].
-        velocity_violations: Ticks in which |v_i| exceeded its velocity limit.
-        worst_velocity_violation: Largest excess over a velocity limit.
+        limit_violations: Ticks in which an arm joint was beyond its position limit by
+            more than round-off (LIMIT_ROUNDOFF × max(|limit|, 1)).
+        worst_limit_violation: Largest such excursion [rad or m] (0 with no violation).
+        velocity_violations: Ticks in which |v_i| exceeded its velocity limit by more
+            than round-off (LIMIT_ROUNDOFF × max(limit, 1)).
+        worst_velocity_violation: Largest such excess (0 with no violation).
         solve_time_median: Median resolver time [s].
         solve_time_p99: 99th percentile of the resolver time [s].
-        slack_ticks: Ticks whose task slack exceeded SLACK_TICK_TOLERANCE.
-        max_slack: Largest |σ| [m/s].
+        slack_ticks: Ticks whose task slack ‖σ‖∞ exceeded SLACK_TICK_TOLERANCE.
+        max_slack: Largest ‖σ‖∞ of those ticks [m/s] (0 with no slack tick).
         fallback_ticks: Ticks in which the QP fell back (slack retry or pinv).
         velocity_rms_error: RMS of |v_c(k) − v(k+1)|, the command against the
             velocity the robot reached by the next tick (0 for a kinematic run).
@@ -252,16 +260,20 @@ class _Totals:
         self.w_min = min(self.w_min, float(b["w"].min()))
         self.w_arm_min = min(self.w_arm_min, float(b["w_arm"].min()))
         qa = b["q"][:, arm_index]
+        # Counters and extremes share one threshold each: an excess within round-off
+        # (LIMIT_ROUNDOFF, SLACK_TICK_TOLERANCE) is 0 for both.
         beyond = np.maximum(np.maximum(lower - qa, 0.0), np.maximum(qa - upper, 0.0))
+        position_tol = LIMIT_ROUNDOFF * np.maximum(np.maximum(np.abs(lower), np.abs(upper)), 1.0)
+        beyond = np.where(beyond > position_tol, beyond, 0.0)
         excess = np.maximum(np.abs(v) - velocity_limit, 0.0)
-        # A velocity "violation" is an excess beyond round-off of the saturation.
-        excess_tol = 1e-9 * np.maximum(velocity_limit, 1.0)
+        excess = np.where(excess > LIMIT_ROUNDOFF * np.maximum(velocity_limit, 1.0), excess, 0.0)
         slack_norm = np.abs(b["slack"]).max(axis=1)
+        slack_norm = np.where(slack_norm > SLACK_TICK_TOLERANCE, slack_norm, 0.0)
         self.slack.add(slack_norm)
         self.counts[0] += int(np.count_nonzero(b["active"].any(axis=1)))
         self.counts[1] += int(np.count_nonzero((beyond > 0).any(axis=1)))
-        self.counts[2] += int(np.count_nonzero((excess > excess_tol).any(axis=1)))
-        self.counts[3] += int(np.count_nonzero(slack_norm > SLACK_TICK_TOLERANCE))
+        self.counts[2] += int(np.count_nonzero((excess > 0).any(axis=1)))
+        self.counts[3] += int(np.count_nonzero(slack_norm > 0))
         self.counts[4] += int(np.count_nonzero(np.isin(b["status"], FALLBACK_CODES)))
         if beyond.size:
             self.worst[0] = max(self.worst[0], float(beyond.max()))
