@@ -1,18 +1,9 @@
-"""Writing the comparison matrix out: the text table, CSV, JSON, figures and report.html.
+"""Writing the comparison matrix out: the verdict, text tables, CSV, JSON, figures, report.
 
-:func:`write_compare` writes, into the result's folder:
-
-* ``compare.txt``: the terminal table (:func:`format_compare_table`);
-* ``compare.csv``: one row per cell, full-precision numbers, SI units in the names;
-* ``compare.json``: the same with each cell's scenario, summary, the package
-  versions, the machine and the wall time;
-* ``plots/<kind>-<path>.png``: per path, the energy per cell and its bus saving
-  against the paper's law (``energy``), where the energy goes (``breakdown_actuator``,
-  ``breakdown_term``), the speed along the path per law and the bound's (``speed``),
-  the platform's line of each variant (``platform``), bus power over time (``power``)
-  and tracking error along the path (``error``), drawn while the other paths run
-  (:mod:`~mmqp.experiments.compare_drawing`);
-* ``report.html``: all of it in one self-contained file (:mod:`mmqp.results.report_html`).
+:func:`write_compare` writes the files the module docstring of
+:mod:`mmqp.experiments.compare` lists into the result's folder; :func:`format_compare_table`
+is the text of the terminal (``narrow``) and of ``compare.txt`` (``wide``), the verdict
+(:mod:`~mmqp.experiments.compare_verdict`) first.
 """
 
 from __future__ import annotations
@@ -31,6 +22,7 @@ from ..results.report_html import Figure, Section, Table, write_report
 from ..scenario import Scenario
 from .compare_drawing import PNG, draw_all
 from .compare_plan import variant
+from .compare_report import MARK_CLASSES, header_groups
 from .compare_run import CompareResult, CompareRow
 from .compare_savings import (
     BASELINE_LABELS,
@@ -185,22 +177,16 @@ _CSV_TAIL = ("wall_time_s", "run", "error")
 # --------------------------------------------------------------------------- the text table
 
 
-def _fair(row: CompareRow) -> str | None:
-    if row.fairness is None:
-        return None
-    return "; ".join(row.fairness) if row.fairness else "ok"
-
-
 def _metric(row: CompareRow, key: str) -> Any:
     """A metric, or one of the keys the tables add (see the cases)."""
     kind, _, scope = key.partition(":")
     if key == "saving":
         return row.saving
-    if key == "fair":
-        return _fair(row)
-    if key == "fair:short":
+    if key in ("fair", "fair:short"):
         if row.fairness is None:
             return None
+        if key == "fair":
+            return "; ".join(row.fairness) or "ok"
         return ", ".join(f.removesuffix(" paper") for f in row.fairness) or "yes"
     if kind == "group":
         basis, _, group = scope.partition(":")
@@ -492,6 +478,9 @@ def _sections(
     bands: Mapping[str, tuple[float, float]] | None = None,
 ) -> list[Section]:
     header, body = _table_rows(result)
+    fair = header.index("fair")
+    for row, cells in zip(result.rows, body, strict=True):  # "RMS 1.59×": no wrapping
+        cells[fair] = _cell_text(row, "fair:short", 1.0, "{}") if cells[fair] != "-" else "-"
     first = _first(result)
     settings = result.settings
     intro = (
@@ -504,16 +493,20 @@ def _sections(
     b_header, b_body = breakdown_rows(result)
     breakdown = format_breakdown(result).splitlines()
     details = "details: the matrix and the figures below; every Run in runs/<cell id>/"
+    marks = row_marks(result)
+    classes = [MARK_CLASSES.get(marks.get(row.cell.id, ""), "") for row in result.rows]
+    groups = header_groups(_LABEL_COLUMNS, [key for _, key, _, _ in _columns(result)])
+    table = Table(header, body, groups=groups, row_classes=classes, scroll=True)
     sections = [
         Section("Verdict", preformatted=format_verdict(result, bands, details)),
+        Section("The matrix", text=MARK_LEGEND.replace("\n", "\n\n"), tables=(table,)),
         Section(
-            "The matrix",
+            "How the matrix was run, its baselines, notes",
             text="\n\n".join([intro, *_baseline_lines(result), *result.notes]),
-            tables=(Table(header, body),),
         ),
         Section(
             "Where the savings come from",
-            text="\n".join(breakdown[: 1 + len(SAVING_GROUPS)]) if b_body else breakdown[0],
+            text="\n\n".join(breakdown[: 1 + len(SAVING_GROUPS)]) if b_body else breakdown[0],
             tables=(Table(b_header, b_body),) if b_body else (),
         ),
     ]
