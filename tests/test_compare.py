@@ -26,7 +26,8 @@ from mmqp.results.report_html import PNG_SIGNATURE
 from mmqp.scenario import Scenario
 
 PATH_PLOTS = (
-    "energy", "breakdown_actuator", "breakdown_term", "speed", "platform", "power", "error",
+    "tradeoff", "energy", "breakdown_actuator", "breakdown_term", "speed", "platform", "power",
+    "error",
 )  # fmt: skip
 
 

@@ -153,6 +153,7 @@ def test_the_outputs_name_the_scope_and_hold_the_new_columns(matrix):
     doc = json.loads((folder / "compare.json").read_text())
     assert doc["baselines"]["cells"][PATH]["paper"] == f"{PATH}-{PAPER_LAW}-{REFERENCE_VARIANT}"
     kinds = (
+        "tradeoff",
         "energy",
         "breakdown_term",
         "breakdown_actuator",

@@ -5,6 +5,11 @@ savings and annotation as a real matrix (:func:`savings_of`, :func:`annotate`), 
 verdict must name the cells the definitions pick.
 """
 
+import html as html_lib
+import json
+import os
+import re
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -12,7 +17,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mmqp.experiments.compare import compare_plan
-from mmqp.experiments.compare_output import compare_document, format_compare_table
+from mmqp.experiments.compare_figures import pareto_front, plot_tradeoff
+from mmqp.experiments.compare_output import compare_document, format_compare_table, write_compare
 from mmqp.experiments.compare_run import CompareResult, CompareRow, annotate, savings_of
 from mmqp.experiments.compare_savings import FAIR_RMS_RATIO, best_savers, fair_ratio_text
 from mmqp.experiments.compare_verdict import MARKS, VERDICT_WIDTH, format_verdict, lost_cells
@@ -74,8 +80,9 @@ def _matrix(paths=("ellipse",), extra=()):
         elif key in CELLS:
             rows.append(_row(cell, *CELLS[key]))
     rows, baselines, notes = annotate(savings_of(rows))
+    settings = {"variants": variants, "speed_laws": laws, "paths": list(paths)}
     return CompareResult(
-        rows=tuple(rows), folder=Path("out"), settings={}, versions={}, machine={},
+        rows=tuple(rows), folder=Path("out"), settings=settings, versions={"mmqp": "x"}, machine={},
         workers="1 local process", wall_time=1.0, notes=tuple(notes), baselines=baselines,
     )  # fmt: skip
 
@@ -174,3 +181,63 @@ def test_the_narrow_table_fits_and_marks_the_reference_and_the_savers():
         assert marked[f"{path}-roc-mpc"] == MARKS["any"]
     wide = format_compare_table(result)
     assert "lim worst" in wide and "lim worst" not in text
+
+
+def test_the_pareto_front_keeps_the_cells_nothing_beats():
+    points = [(1.0, 0.0), (0.8, -0.2), (1.2, 0.8), (1.3, 0.5), (1.35, 12.8), (1.8, 13.1)]
+    assert pareto_front(points) == [1, 0, 2, 4, 5]  # (1.3, 0.5): (1.2, 0.8) beats it
+    assert pareto_front([(1.0, 1.0), (1.0, 1.0)]) == [0]
+
+
+def _report(tmp_path):
+    result = _matrix(paths=("ellipse", "flower", "chair", "sine"))
+    result = replace(result, folder=tmp_path)
+    figures = [
+        (
+            f"tradeoff-{p}.png",
+            f"{p}: trade-off",
+            plot_tradeoff(p, [r for r in result.rows if r.cell.path == p]),
+        )
+        for p in ("ellipse", "sine")
+    ]
+    write_compare(result, figures=figures)
+    return result
+
+
+def test_the_report_leads_with_the_verdict_and_the_trade_off(tmp_path):
+    _report(tmp_path)
+    html = (tmp_path / "report.html").read_text()
+    headings = re.findall(r"<h2>(.*?)</h2>", html)
+    assert headings[:3] == ["Verdict", "Energy against tracking error", "The matrix"]
+    assert headings[-1] == "Provenance"
+    assert html.count('class="mark-best"') == 4 and html.count('class="mark-ref"') == 4
+    assert '<th colspan="4">saving vs the paper law</th>' in html
+
+
+#: Reports the laid-out widths into the DOM (added to a copy: the report has no script).
+_PROBE = (
+    "<script>var t = document.querySelector('.wide table'), b = document.querySelector('.wide');"
+    "document.body.setAttribute('data-widths', JSON.stringify({table: t.scrollWidth, "
+    "box: b.clientWidth, page: document.documentElement.scrollWidth, "
+    "verdict: document.querySelector('pre.lead').textContent.split('\\n')[0]}));</script>"
+)
+
+
+def test_the_report_fits_1280_pixels_in_chromium(tmp_path):
+    from helpers.browser import BrowserError, capture, find_chromium
+
+    if find_chromium() is None:
+        if os.environ.get("CI"):
+            pytest.fail("Chromium is missing")
+        pytest.skip("no Chromium")
+    _report(tmp_path)
+    probe = tmp_path / "probe.html"
+    probe.write_text((tmp_path / "report.html").read_text().replace("</body>", _PROBE + "</body>"))
+    try:
+        dom = capture(probe, tmp_path / "report.png")
+    except BrowserError as exc:
+        pytest.skip(f"Chromium did not render: {exc}")
+    widths = json.loads(html_lib.unescape(re.search(r'data-widths="([^"]*)"', dom).group(1)))
+    assert widths["page"] <= 1280, widths  # the page never scrolls sideways
+    assert widths["table"] <= widths["box"], widths  # the whole table in view, no cut-off
+    assert widths["verdict"].startswith("verdict: bus energy against the paper's law")

@@ -9,6 +9,9 @@ Every figure is drawn per path (``plots/<kind>-<path>.png``):
   the path's own line and the bound's platform line when given (:func:`plot_platform`);
 * ``power`` and ``error``: bus power over time and tracking error along the path
   (:func:`~mmqp.experiments.compare_figures.plot_power`, ``plot_error``);
+* ``tradeoff``: each cell's bus saving over its RMS error relative to the paper law's,
+  the fair region and the Pareto front
+  (:func:`~mmqp.experiments.compare_figures.plot_tradeoff`);
 * ``energy``: energy per cell and its bus saving against the path's paper-law cell;
   ``breakdown_actuator`` and ``breakdown_term``: each cell's energy by actuator and by
   meter term (:func:`~mmqp.experiments.compare_figures.plot_energy`, ``plot_breakdown``).
@@ -38,6 +41,7 @@ from .compare_figures import (
     plot_energy,
     plot_error,
     plot_power,
+    plot_tradeoff,
 )
 from .compare_plan import PAPER_LAW, REFERENCE_VARIANT, CompareCell
 from .compare_run import annotate, drive_actuators, savings_of
@@ -138,6 +142,8 @@ def _path_figures(
     if metered:
         annotated = annotate(savings_of(rows), (), drives)[0]
         out += [
+            (f"tradeoff-{path}.png", f"{path}: energy against tracking error, the fair region "
+             "shaded and the Pareto front drawn", plot_tradeoff(path, annotated)),
             (f"energy-{path}.png", f"{path}: energy per cell and bus saving against the "
              "paper's law", plot_energy(annotated)),
             (f"breakdown_actuator-{path}.png", f"{path}: energy by actuator",

@@ -5,7 +5,12 @@
 * :func:`plot_power`: bus power over time (moving average of :data:`POWER_SMOOTHING`),
   one panel per path and speed law of the rows given;
 * :func:`plot_error`: tracking error along the path, one panel per path and law;
-* :func:`plot_breakdown`: each cell's energy by actuator or by loss term.
+* :func:`plot_breakdown`: each cell's energy by actuator or by loss term;
+* :func:`plot_tradeoff`: the trade-off: each cell's bus saving against the paper's law
+  over its RMS tracking error relative to the paper law's, the fair region shaded
+  (RMS ≤ :data:`~mmqp.experiments.compare_savings.FAIR_RMS_RATIO`×; a cell in it can
+  still be unfair on its max error, drawn hollow), the Pareto front (no other cell
+  saves more at a lower error) drawn, the markers' shape the speed law.
 """
 
 from __future__ import annotations
@@ -22,15 +27,18 @@ from ..errors import ConfigError
 from ..results.plots import GRID_ALPHA, figure_png, label_panel, pyplot
 from ..results.run import Run
 from .compare_run import CompareResult, CompareRow
+from .compare_savings import FAIR_RMS_RATIO, baselines_of
 
 __all__ = [
     "BREAKDOWNS",
     "COLORS",
     "POWER_SMOOTHING",
+    "pareto_front",
     "plot_breakdown",
     "plot_energy",
     "plot_error",
     "plot_power",
+    "plot_tradeoff",
 ]
 
 #: Moving-average window of the power plot [s].
@@ -200,3 +208,93 @@ def plot_breakdown(result: CompareResult | Sequence[CompareRow], by: str) -> byt
     ax.legend(fontsize=7, ncol=4, loc="lower center", bbox_to_anchor=(0.5, 1.04))
     fig.tight_layout()
     return figure_png(fig)
+
+
+#: Marker of each speed law in the trade-off figure (any other law: a diamond).
+LAW_MARKERS = MappingProxyType({"constant": "s", "roc": "o", "energy": "^"})
+
+
+def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
+    """Return the indices of the (error, saving) points no other point beats, by error.
+
+    A point is on the front when no other has an error as low or lower and a saving as
+    high or higher, one of them strictly.
+    """
+    order = sorted(range(len(points)), key=lambda i: (points[i][0], -points[i][1]))
+    front, best = [], -np.inf
+    for i in order:
+        if points[i][1] > best:
+            front.append(i)
+            best = points[i][1]
+    return front
+
+
+def plot_tradeoff(path: str, rows: Sequence[CompareRow]) -> bytes:
+    """Bus saving vs the paper's law [%] over RMS error / the paper law's, one path; PNG.
+
+    Args:
+        path: The path's name (the title).
+        rows: The path's annotated rows (their paper-law cell among them).
+    """
+    plt = pyplot()
+    paper = next((r for r in rows if r.cell.id in _paper_ids(rows)), None)
+    fig, ax = plt.subplots(figsize=(8, 4.6))
+    ref_rms = paper.value("rms_error") if paper is not None else None
+    points: list[tuple[float, float]] = []
+    names: list[str] = []
+    for r in rows:
+        saving, rms = r.vs_paper.get(BUS), r.value("rms_error")
+        if r is paper:
+            saving = 0.0
+        if saving is None or rms is None or not ref_rms:
+            continue
+        x, y = rms / ref_rms, 100 * saving
+        points.append((x, y))
+        names.append(f"{r.cell.variant}/{r.cell.speed_law}")
+        color = COLORS.get(r.cell.variant, "tab:gray")
+        fair = r.fairness == () or r is paper
+        marker = LAW_MARKERS.get(r.cell.speed_law, "D")
+        face = color if fair else "none"
+        ax.scatter(x, y, s=42, marker=marker, zorder=3, facecolors=face, edgecolors=color)
+    if points:
+        xs = [p[0] for p in points]
+        low, high = min(min(xs), 1.0), max(max(xs), FAIR_RMS_RATIO)
+        pad = 0.05 * (high - low or 1.0)
+        ax.set_xlim(low - pad, high + 3 * pad)  # room for the labels on the right
+        ax.axvspan(low - pad, FAIR_RMS_RATIO, color="tab:green", alpha=0.08, lw=0)
+        ax.axvline(FAIR_RMS_RATIO, color="tab:green", lw=0.8, ls="--")
+        front = pareto_front(points)
+        ax.plot([points[i][0] for i in front], [points[i][1] for i in front], color="k",
+                lw=0.9, ls="-", zorder=2, drawstyle="steps-post")  # fmt: skip
+        labels: dict[tuple[float, float], list[str]] = {}  # cells on one spot: one label
+        for i in front:
+            labels.setdefault((round(points[i][0], 6), round(points[i][1], 6)), []).append(names[i])
+        for (x, y), here in labels.items():
+            ax.annotate(" = ".join(here), (x, y), fontsize=7, xytext=(4, 4),
+                        textcoords="offset points")  # fmt: skip
+    if paper is not None and ref_rms:
+        ax.scatter(1.0, 0.0, s=140, marker="*", color="k", zorder=4, label="the paper's law")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("RMS tracking error / the paper law's [-]")
+    ax.set_ylabel("bus saving vs the paper's law [%]")
+    ax.set_title(f"{path}: energy against tracking error", fontsize=9)
+    ax.grid(alpha=GRID_ALPHA)
+    handles = [
+        plt.Line2D([], [], ls="", marker="o", color=COLORS[v], label=v)
+        for v in dict.fromkeys(r.cell.variant for r in rows) if v in COLORS
+    ] + [
+        plt.Line2D([], [], ls="", marker=m, color="k", mfc="none", label=f"{law} law")
+        for law, m in LAW_MARKERS.items() if any(r.cell.speed_law == law for r in rows)
+    ] + [
+        plt.Line2D([], [], ls="", marker="*", ms=10, color="k", label="the paper's law"),
+        plt.Line2D([], [], color="k", lw=0.9, label="Pareto front"),
+        plt.Rectangle((0, 0), 1, 1, color="tab:green", alpha=0.15,
+                      label=f"fair region: RMS ≤ {FAIR_RMS_RATIO:g}× (hollow: unfair)"),
+    ]  # fmt: skip
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    return figure_png(fig)
+
+
+def _paper_ids(rows: Sequence[CompareRow]) -> set[str]:
+    return {b.paper.cell.id for b in baselines_of(rows).values() if b.paper is not None}

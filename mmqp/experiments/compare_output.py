@@ -476,6 +476,7 @@ def _sections(
     result: CompareResult,
     figures: list[Figure],
     bands: Mapping[str, tuple[float, float]] | None = None,
+    tradeoffs: Sequence[Figure] = (),
 ) -> list[Section]:
     header, body = _table_rows(result)
     fair = header.index("fair")
@@ -497,8 +498,11 @@ def _sections(
     classes = [MARK_CLASSES.get(marks.get(row.cell.id, ""), "") for row in result.rows]
     groups = header_groups(_LABEL_COLUMNS, [key for _, key, _, _ in _columns(result)])
     table = Table(header, body, groups=groups, row_classes=classes, scroll=True)
+    trade_off = [Section("Energy against tracking error", figures=tuple(tradeoffs))]
+    trade_off = trade_off if tradeoffs else []
     sections = [
         Section("Verdict", preformatted=format_verdict(result, bands, details)),
+        *trade_off,
         Section("The matrix", text=MARK_LEGEND.replace("\n", "\n\n"), tables=(table,)),
         Section(
             "How the matrix was run, its baselines, notes",
@@ -560,13 +564,14 @@ def write_compare(
         figures = draw_all(result)
     pngs = figures if plots and figures is not None else ()
     figures_out: list[Figure] = []
+    tradeoffs: list[Figure] = []  # the report's first figures, after the verdict
     for name, caption, png in pngs:
         path = folder / "plots" / name
         with atomic_write(path, "wb") as f:
             f.write(png)
         files[f"plots/{name}"] = path
-        figures_out.append(Figure(caption, png))
-    sections = _sections(result, figures_out, bands)
+        (tradeoffs if name.startswith("tradeoff-") else figures_out).append(Figure(caption, png))
+    sections = _sections(result, figures_out, bands, tradeoffs)
     write_report(
         folder / "report.html", "mmqp compare", [*sections[:-1], *extra, sections[-1]],
         meta=_meta(result),
