@@ -15,7 +15,14 @@ from .common import write_results
 from .rss import md_rss, rss_rows, rss_table
 from .suite import incorrect_backends
 
-__all__ = ["CSV_FIELDS", "bench_rows", "format_bench", "format_markdown", "write_bench"]
+__all__ = [
+    "CSV_FIELDS",
+    "bench_rows",
+    "format_bench",
+    "format_markdown",
+    "load_warning",
+    "write_bench",
+]
 
 #: CSV columns of ``bench.csv``.
 CSV_FIELDS = (
@@ -29,6 +36,36 @@ def _f(value: Any, spec: str = ".1f") -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "-"
     return format(value, spec)
+
+
+#: One line per tick stage, for the legend under the stage table (what each times;
+#: :mod:`mmqp.benchmarks.stages` has the full definitions).
+STAGE_LEGEND = {
+    "fk_J": "Pinocchio: h and J in one pass",
+    "fk_J_frames": "Pinocchio: every frame, then J",
+    "kinematics": "Robot.kinematics(q)",
+    "v0": "the secondary velocity, eq. (13)",
+    "eq11": "eq. (11), no bounds",
+    "eq11_naive": "eq. (11) with np.linalg.pinv",
+    "limits": "the tick's three bound families",
+    "qp_build": "the QP as a qpsolvers.Problem",
+    "qp_solve": "the QP solved (default backend)",
+    "eq11_tick": "kinematics + v0 + eq11",
+    "eq11_tick_naive": "kinematics + v0 + eq11_naive",
+    "qp_tick": "kinematics + v0 + limits + qp_solve",
+    "eq11_limits_tick": "kinematics + v0 + limits + eq. (11) saturated",
+    "control_tick_pinv": "a controller step, pinv",
+    "control_tick_qp": "a controller step, QP",
+    "compensation": "eq. (24)",
+    "plant_step": "one 1 ms-stepped control period of the plant",
+    "meter_step": "one period of the energy meter",
+}
+
+
+def _stage_legend(names: list[str]) -> list[str]:
+    """The stage names' legend, two to a line."""
+    items = [f"{n}: {STAGE_LEGEND[n]}" for n in names if n in STAGE_LEGEND]
+    return ["  " + "; ".join(items[k : k + 2]) for k in range(0, len(items), 2)]
 
 
 def _stage_table(report: dict) -> list[str]:
@@ -46,7 +83,7 @@ def _stage_table(report: dict) -> list[str]:
             for s in robots.values()
         )
         lines.append(f"{name:<20}{cells}")
-    lines.append("")
+    lines += ["stages:", *_stage_legend(list(names)), ""]
     for robot, s in robots.items():
         for name, t in s["targets"].items():
             verdict = "met" if t["met"] else "NOT met"
@@ -113,14 +150,15 @@ def _pink_table(report: dict) -> list[str]:
     if not rows:
         return []
     lines = ["Pink solve_ik against mmqp's QP tick, same backend and settings [µs, median]"]
+    w = max(len("backend"), *(len(backend) for _, backend, _ in rows))  # "clarabel (qpsolvers)"
     head = (
-        f"{'robot':<6} {'backend':<17} {'pink tick':>10} {'mmqp tick':>10} {'ratio':>7} "
+        f"{'robot':<6} {'backend':<{w}} {'pink tick':>10} {'mmqp tick':>10} {'ratio':>7} "
         f"{'pink solve':>11} {'mmqp solve':>11} {'ratio':>7}"
     )
     lines += [head, "-" * len(head)]
     for robot, backend, r in rows:
         lines.append(
-            f"{robot:<6} {backend:<17} {_f(r['pink_tick']['median_us']):>10} "
+            f"{robot:<6} {backend:<{w}} {_f(r['pink_tick']['median_us']):>10} "
             f"{_f(r['mmqp_tick']['median_us']):>10} {_f(r['tick_ratio'], '.2f'):>7} "
             f"{_f(r['pink_solve']['median_us']):>11} {_f(r['mmqp_solve']['median_us']):>11} "
             f"{_f(r['solve_ratio'], '.2f'):>7}"
@@ -164,6 +202,24 @@ def _fmt_value(row: dict) -> str:
     return f"{row['value']:.2f}{unit if unit == '×' else ' ' + unit}"
 
 
+def _fmt_target(row: dict) -> str:
+    """The target with its unit: ``<= 12×``, ``<= 200 µs``."""
+    unit = row.get("unit") or ""
+    return f"{row['target']}{unit if unit in ('×', '') else ' ' + unit}"
+
+
+def load_warning(report: dict) -> str | None:
+    """A warning line when the 1-minute load exceeded the CPUs (the timings then mislead)."""
+    m = report["machine"]
+    loads, cpus = m.get("load_average"), m.get("cpus")
+    if not loads or not cpus or loads[0] <= cpus:
+        return None
+    return (
+        f"WARNING: load {loads[0]:.2f} on {cpus} CPUs: the timings, ratios and verdicts "
+        "below are unreliable (measure on an idle machine)"
+    )
+
+
 def _verdict(row: dict) -> str:
     return "-" if row["met"] is None else "met" if row["met"] else "NOT met"
 
@@ -173,16 +229,16 @@ def _targets_table(report: dict) -> list[str]:
     if not rows:
         return []
     m = report["machine"]
+    after = report.get("machine_after", {}).get("load_average")
     lines = [
-        "Targets (ratios of medians within this run; machine load "
-        f"{m['load_average']} before, {report.get('machine_after', {}).get('load_average')} "
-        "after)",
+        "Targets (ratios of medians within this run; machine load (1 / 5 / 15 min) "
+        f"{_loads(m['load_average'])} before, {_loads(after)} after)",
     ]
-    head = f"{'target':<40} {'robot':<6} {'value':>16} {'target':>9}  verdict"
+    head = f"{'target':<40} {'robot':<6} {'value':>16} {'target':>12}  verdict"
     lines += [head, "-" * len(head)]
     for r in rows:
         lines.append(
-            f"{r['name']:<40} {r['robot'] or '-':<6} {_fmt_value(r):>16} {r['target']:>9}  "
+            f"{r['name']:<40} {r['robot'] or '-':<6} {_fmt_value(r):>16} {_fmt_target(r):>12}  "
             f"{_verdict(r)}"
         )
     return lines
@@ -216,9 +272,10 @@ def format_bench(report: dict) -> str:
     m = report["machine"]
     lines = [
         f"mmqp bench{' --quick' if report['settings']['quick'] else ''}: {m['cpu']} "
-        f"({m['cpus']} CPUs), {m['date']}, load {m['load_average']}",
-        "",
+        f"({m['cpus']} CPUs), {m['date']}, load (1 / 5 / 15 min) {_loads(m['load_average'])}",
     ]
+    warning = load_warning(report)
+    lines += [warning, ""] if warning else [""]
     parts = (_stage_table, _memory_table, _backend_table, _pink_table, _throughput_table,
              rss_table, _targets_table)  # fmt: skip
     for part in parts:

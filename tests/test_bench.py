@@ -469,3 +469,19 @@ def test_bound_set_leaves_out_problems_thinner_than_the_margin():
     for native in (True, False):
         v = WeightedQP(backend="osqp", native=native).solve(J, b, v0, wide).v
         assert np.abs(v - ref).max() < 1e-7
+
+
+def test_the_terminal_table_warns_under_load_and_gives_targets_their_unit():
+    from mmqp.benchmarks.tables import format_bench, load_warning
+
+    machine = {"cpu": "X", "cpus": 2, "date": "2026-01-01", "load_average": [7.30419921875, 6, 5]}
+    target = {"name": "qp_tick / eq11_tick", "robot": "paper", "value": 3.2, "unit": "×",
+              "target": "<= 12", "met": True}  # fmt: skip
+    report = {"machine": machine, "machine_after": {"load_average": [7.0, 6.0, 5.0]},
+              "targets": [target], "settings": {"quick": True}, "wall_time_s": 1.0}  # fmt: skip
+    text = format_bench(report)
+    assert "load (1 / 5 / 15 min) 7.30 / 6.00 / 5.00" in text and "7.30419921875" not in text
+    assert text.splitlines()[1].startswith("WARNING: load 7.30 on 2 CPUs")
+    assert "<= 12×" in text
+    machine["load_average"] = [1.5, 1.0, 1.0]
+    assert load_warning(report) is None
