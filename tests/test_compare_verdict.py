@@ -149,7 +149,8 @@ def test_the_interval_goes_beside_the_saving_it_bounds():
     result = _matrix()
     fair = _cell_id(result, "qp-energy", "roc")
     text = format_verdict(result, {fair: (0.01, 0.09)})
-    assert "saves 5.00 % [5-95 %: +1.00 to +9.00], RMS 1.05×" in text
+    assert "saves 5.00 % [+1.00, +9.00], RMS 1.05×" in text
+    assert "[a, b]: the saving's 5-95 % interval" in text
     doc = compare_document(result, {fair: (0.01, 0.09)})["verdict"]
     assert doc["paths"]["ellipse"]["best_fair_saver"]["saving_interval_5_95"] == [0.01, 0.09]
     assert doc["paths"]["ellipse"]["best_saver"]["saving_interval_5_95"] is None
@@ -160,6 +161,15 @@ def test_four_paths_fit_twenty_lines_of_a_hundred_columns():
     result = _matrix(paths=("ellipse", "flower", "chair", "sine"))
     lines = format_verdict(result).splitlines()
     assert len(lines) <= 20
+    assert max(len(line) for line in lines) <= VERDICT_WIDTH
+    # the longest names, an interval on each saver and a bound active: nothing is clipped
+    extra = (("qp-platform", "constant", {}),)
+    result = _matrix(paths=("ellipse", "flower", "chair", "sine"), extra=extra)
+    bands = {r.cell.id: (-0.1234, 0.5678) for r in result.rows}
+    rows = [replace(r, metrics={**r.metrics, "saturated_ticks": 312}) for r in result.rows]
+    result = replace(result, rows=tuple(rows))
+    lines = format_verdict(result, bands).splitlines()
+    assert len(lines) <= 20 and "…" not in "".join(lines)
     assert max(len(line) for line in lines) <= VERDICT_WIDTH
 
 

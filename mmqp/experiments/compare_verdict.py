@@ -146,7 +146,7 @@ def _saving(row: CompareRow, bands: Mapping[str, Band]) -> str:
     text = f"saves {100 * saving:.2f} %" if saving > 0 else f"uses {-100 * saving:.2f} % more"
     band = bands.get(row.cell.id)
     if band is not None:
-        text += f" [5-95 %: {100 * band[0]:+.2f} to {100 * band[1]:+.2f}]"
+        text += f" [{100 * band[0]:+.2f}, {100 * band[1]:+.2f}]"
     return text
 
 
@@ -154,20 +154,28 @@ def _name(row: CompareRow) -> str:
     return f"{row.cell.variant} + {row.cell.speed_law}"
 
 
+def _laws(pairs: Sequence[MirrorPair]) -> str:
+    return f"{len(pairs)} law{'s' if len(pairs) > 1 else ''}"
+
+
 def _mirror(pairs: Sequence[MirrorPair]) -> str:
+    """``agrees with pinv to 5.7e-16 in energy (3 laws, no bound active)``, and the rest."""
     if not pairs:
         return "no qp and pinv cells to compare"
     free = [p for p in pairs if not p.active]
-    parts = []
-    if free:
-        worst = max(p.difference for p in free)
-        word = "agrees" if worst <= MIRROR_AGREEMENT else "differs"
-        laws = f"{len(free)} law{'s' if len(free) > 1 else ''}"
-        parts.append(f"{word} with pinv to {worst:.1e} in energy ({laws}, no bound active)")
-    for p in pairs:
-        if p.active:
-            parts.append(f"{p.law}: bound active {p.active} ticks, differs {p.difference:.1e}")
-    return "; ".join(parts)
+    active = [p for p in pairs if p.active]
+    worst_free = max((p.difference for p in free), default=0.0)
+    worst_active = max((p.difference for p in active), default=0.0)
+    word = "agrees with" if worst_free <= MIRROR_AGREEMENT else "differs from"
+    if not active:
+        return f"{word} pinv to {worst_free:.1e} in energy ({_laws(free)}, no bound active)"
+    if not free:
+        laws = _laws(active)
+        return f"differs from pinv by {worst_active:.1e} in energy ({laws}, a bound active)"
+    return (
+        f"{word} pinv to {worst_free:.0e} ({_laws(free)}, no bound); "
+        f"{worst_active:.0e} ({_laws(active)}, a bound active)"
+    )
 
 
 def _path_lines(v: PathVerdict, bands: Mapping[str, Band]) -> list[str]:
@@ -185,7 +193,7 @@ def _path_lines(v: PathVerdict, bands: Mapping[str, Band]) -> list[str]:
     if v.fair is None:
         lines.append("  best fair saver: none (no fair cell other than the baselines)")
     else:
-        none = "none saves; the closest: " if (v.fair.vs_paper.get(BUS) or 0.0) <= 0 else ""
+        none = "none saves; " if (v.fair.vs_paper.get(BUS) or 0.0) <= 0 else ""
         fair = f"{none}{_name(v.fair)} {_saving(v.fair, bands)}, {_cost(v.fair, paper)}"
         lines.append(f"  best fair saver: {fair}")
     if v.best is None or v.best is v.fair:
@@ -248,6 +256,8 @@ def format_verdict(
     for v in verdict_of(result):
         lines += _path_lines(v, bands)
     lines += _lost_lines(lost_cells(result))
+    if bands:
+        lines.append("[a, b]: the saving's 5-95 % interval over the estimated constants' samples")
     if details is None:
         details = (
             f"details: the table below; every column in {result.folder}/compare.txt, "
