@@ -266,12 +266,7 @@ def plot_tradeoff(path: str, rows: Sequence[CompareRow]) -> bytes:
         front = pareto_front(points)
         ax.plot([points[i][0] for i in front], [points[i][1] for i in front], color="k",
                 lw=0.9, ls="-", zorder=2, drawstyle="steps-post")  # fmt: skip
-        labels: dict[tuple[float, float], list[str]] = {}  # cells on one spot: one label
-        for i in front:
-            labels.setdefault((round(points[i][0], 6), round(points[i][1], 6)), []).append(names[i])
-        for (x, y), here in labels.items():
-            ax.annotate(" = ".join(here), (x, y), fontsize=7, xytext=(4, 4),
-                        textcoords="offset points")  # fmt: skip
+        _label_front([(points[i], names[i]) for i in front], ax, high - low + 4 * pad)
     if paper is not None and ref_rms:
         ax.scatter(1.0, 0.0, s=140, marker="*", color="k", zorder=4, label="the paper's law")
     ax.axhline(0.0, color="k", lw=0.6)
@@ -294,6 +289,24 @@ def plot_tradeoff(path: str, rows: Sequence[CompareRow]) -> bytes:
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     return figure_png(fig)
+
+
+def _label_front(cells: Sequence[tuple[tuple[float, float], str]], ax: Any, width: float) -> None:
+    """Name the front's cells; cells on one spot share a label, crowded ones get none."""
+    ys = [p[1] for p, _ in cells]
+    height = (max(ys) - min(ys)) or 1.0
+    placed: list[tuple[float, float, list[str]]] = []
+    for (x, y), name in cells:
+        near = next(
+            (p for p in placed if abs(p[0] - x) < 0.16 * width and abs(p[1] - y) < 0.07 * height),
+            None,
+        )
+        if near is None:
+            placed.append((x, y, [name]))
+        elif (near[0], near[1]) == (x, y):
+            near[2].append(name)  # the same spot (pinv and its exact mirror)
+    for x, y, here in placed:
+        ax.annotate(" = ".join(here), (x, y), fontsize=7, xytext=(4, 4), textcoords="offset points")
 
 
 def _paper_ids(rows: Sequence[CompareRow]) -> set[str]:
