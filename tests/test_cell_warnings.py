@@ -2,7 +2,9 @@
 
 import logging
 
-from mmqp.experiments.cell_warnings import LOG_EACH, tally_warnings, warning_lines
+import numpy as np
+
+from mmqp.experiments.cell_warnings import LOG_EACH, fallback_cause, tally_warnings, warning_lines
 
 QP_LOGGER = "mmqp.resolve.qp"
 TEMPLATE = "QP backend %r failed (%s); solving this tick again with the task slack (rho = %g)"
@@ -44,3 +46,29 @@ def test_with_log_each_every_warning_is_logged_too(caplog, monkeypatch):
         _warn_ticks(3)
     assert len(caplog.records) == 4
     assert sum(r["count"] for r in tally.records()) == 4
+
+
+def test_the_cause_names_the_bounds_that_held_at_the_fallback_ticks():
+    active = np.zeros((10, 8), dtype=bool)
+    fallback = np.zeros(10, dtype=bool)
+    assert fallback_cause(active, fallback) is None
+    fallback[2:6] = True
+    active[2:6, [4, 5, 6]] = True  # arm joints 3-5
+    active[2, 1] = True  # ω once: not most of them
+    expected = "4 fallback ticks, most with joint 3, joint 4, joint 5 at a bound"
+    assert fallback_cause(active, fallback) == expected
+    active[:] = False
+    assert fallback_cause(active, fallback) == "4 fallback ticks, no bound held in most of them"
+    records = [{"logger": QP_LOGGER, "message": "m", "count": 4, "cause": "4 fallback ticks"}]
+    assert warning_lines([("c", records, "slack ticks 4")])[1] == (
+        "  c: 4× m [4 fallback ticks; slack ticks 4]"
+    )
+
+
+def test_a_runs_cause_reads_its_logged_arrays():
+    from mmqp.experiments.cell_warnings import run_cause
+    from mmqp.scenario import Scenario
+    from mmqp.sim import simulate
+
+    run = simulate(Scenario(plant="kinematic", resolver="qp", distance=0.5))
+    assert run_cause(run) is None  # no tick fell back

@@ -8,7 +8,9 @@ grouped by logger and message template (the first message of each kept whole), a
 by default keeps them from the log; with :data:`LOG_EACH` set in the environment
 (``mmqp -v`` sets it, and worker processes inherit it) each is logged as well.
 :func:`warning_lines` gives the one line per cell and kind that the commands print
-once after the run.
+once after the run, with the cause :func:`fallback_cause` reads from the Run: which
+velocities of v = [u, ω, q̇_arm] were at a bound in most of the ticks where the QP fell
+back (``150 fallback ticks, most with joint 3, joint 4 at a bound``).
 """
 
 from __future__ import annotations
@@ -17,9 +19,24 @@ import contextlib
 import logging
 import os
 from collections.abc import Iterator, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-__all__ = ["LOG_EACH", "WarningTally", "tally_warnings", "warning_lines"]
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..results.run import Run
+
+__all__ = [
+    "LOG_EACH",
+    "WarningTally",
+    "fallback_cause",
+    "run_cause",
+    "tally_warnings",
+    "warning_lines",
+]
+
+#: Share of the fallback ticks a bound must hold a velocity in to be named as a cause.
+CAUSE_SHARE = 0.5
 
 #: Environment variable: when set (not empty), every warning of a cell is logged too.
 LOG_EACH = "MMQP_LOG_EACH_WARNING"
@@ -65,6 +82,39 @@ def tally_warnings() -> Iterator[WarningTally]:
         package.propagate = propagate
 
 
+def _velocity_name(i: int) -> str:
+    """V = [u, ω, q̇_arm]: the platform's two velocities, then the arm joints from 1."""
+    return ("u", "ω")[i] if i < 2 else f"joint {i - 1}"
+
+
+def fallback_cause(active: np.ndarray, fallback: np.ndarray) -> str | None:
+    """Say which bounds held at the ticks where the QP fell back (None: no such tick).
+
+    Args:
+        active: (K, n) whether a bound held each velocity of v = [u, ω, q̇_arm].
+        fallback: (K,) whether the tick fell back (slack retry or pseudo-inverse).
+    """
+    import numpy as np
+
+    ticks = int(np.count_nonzero(fallback))
+    if not ticks:
+        return None
+    share = active[fallback].mean(axis=0)
+    held = [_velocity_name(int(i)) for i in np.flatnonzero(share >= CAUSE_SHARE)]
+    if not held:
+        return f"{ticks} fallback ticks, no bound held in most of them"
+    return f"{ticks} fallback ticks, most with {', '.join(held)} at a bound"
+
+
+def run_cause(run: Run) -> str | None:
+    """:func:`fallback_cause` of a Run's logged ``active`` and ``status`` arrays."""
+    import numpy as np
+
+    from ..results.run import FALLBACK_CODES
+
+    return fallback_cause(run["active"], np.isin(run["status"], FALLBACK_CODES))
+
+
 def warning_lines(cells: Sequence[tuple[str, Sequence[Mapping[str, Any]], str]]) -> list[str]:
     """Return one line per cell and kind of warning: ``<cell>: <n>× <first message>``.
 
@@ -75,7 +125,8 @@ def warning_lines(cells: Sequence[tuple[str, Sequence[Mapping[str, Any]], str]])
     lines = []
     for cell, warnings, counters in cells:
         for w in warnings:
-            tail = f" [{counters}]" if counters else ""
+            notes = [n for n in (w.get("cause"), counters) if n]
+            tail = f" [{'; '.join(notes)}]" if notes else ""
             lines.append(f"  {cell}: {w['count']}× {w['message']}{tail}")
     if lines:
         total = sum(w["count"] for _, ws, _ in cells for w in ws)

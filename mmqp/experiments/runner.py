@@ -46,7 +46,7 @@ from ..checks import check_integer, one_of, reject
 from ..errors import ConfigError, MmqpError, SimulationError
 from ..files.provenance import versions
 from ..scenario import Scenario
-from .cell_warnings import tally_warnings
+from .cell_warnings import run_cause, tally_warnings
 from .keys import cell_key
 from .lifeline import watch_parent
 
@@ -220,6 +220,10 @@ def _cell(
     with tally_warnings() as tally:
         run, error = _simulate(scenario if isinstance(scenario, Scenario) else data, progress)
     row["warnings"] = tally.records()
+    if run is not None and row["warnings"]:
+        cause = run_cause(run)
+        for record in row["warnings"]:
+            record["cause"] = cause
     if error is not None:
         row["status"] = "failed"
         row["error"] = f"{type(error).__name__}: {error}"
