@@ -23,12 +23,13 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path as FilePath
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..energy.scopes import BUS, HEADLINE_SCOPE, SCOPES
 from ..errors import ConfigError
 from ..files.provenance import machine, versions
 from ..scenario import Scenario
+from .cell_warnings import warning_lines
 from .compare_bounds import Bound, bound_ratios, match_bound
 from .compare_plan import REFERENCE_VARIANT, CompareCell
 from .compare_savings import (
@@ -43,11 +44,14 @@ __all__ = [
     "RUNS_FOLDER",
     "CompareResult",
     "CompareRow",
+    "MirrorPair",
     "annotate",
     "drive_actuators",
+    "mirror_pairs",
     "row_of",
     "run_compare",
     "savings_of",
+    "warning_summary",
 ]
 
 _EMPTY: Mapping[str, Any] = MappingProxyType({})
@@ -82,6 +86,8 @@ class CompareRow:
         fairness: Fairness flags against the paper law's errors: () fair, None unknown.
         bound_ratio: Scope → energy per metre over the path's bound's (empty without
             bounds; None in a scope without a bound).
+        warnings: The cell's warnings counted by kind (``logger``, first ``message``,
+            ``count``; :mod:`~mmqp.experiments.cell_warnings`).
     """
 
     cell: CompareCell
@@ -98,6 +104,7 @@ class CompareRow:
     breakdown: Mapping[str, Mapping[str, float]] = field(default_factory=lambda: _EMPTY)
     fairness: tuple[str, ...] | None = None
     bound_ratio: Mapping[str, float | None] = field(default_factory=lambda: _EMPTY)
+    warnings: tuple[Mapping[str, Any], ...] = ()
 
     def scope_energy(self, scope: str) -> float | None:
         """Return the cell's energy in one scope [J] (None if not metered)."""
@@ -243,11 +250,26 @@ def annotate(
     return out, ids, notes
 
 
-def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
-    notes = []
+class MirrorPair(NamedTuple):
+    """The paper's law (``pinv``) against its QP mirror (``qp``) on one path and law.
+
+    Attributes:
+        path: The path.
+        law: The speed law.
+        difference: |E_qp − E_pinv| / |E_pinv| [-].
+        active: Ticks where a bound limited either cell's command (pinv's + qp's).
+    """
+
+    path: str
+    law: str
+    difference: float
+    active: int
+
+
+def mirror_pairs(rows: Sequence[CompareRow]) -> list[MirrorPair]:
+    """Return every path and law with completed, metered ``pinv`` and ``qp`` cells, in order."""
     by_cell = {(r.cell.path, r.cell.speed_law, r.cell.variant): r for r in rows}
-    diffs: list[tuple[str, float, int]] = []
-    bounded: list[tuple[str, float, int]] = []
+    out = []
     for (path, law, variant), row in by_cell.items():
         if variant != "qp":
             continue
@@ -257,9 +279,16 @@ def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
         e_ref, e_qp = ref.value("energy"), row.value("energy")
         if e_ref is None or e_qp is None:
             continue
-        rel = abs(e_qp - e_ref) / abs(e_ref)
         active = (ref.value("saturated_ticks") or 0) + (row.value("saturated_ticks") or 0)
-        (bounded if active else diffs).append((f"{path}/{law}", rel, active))
+        out.append(MirrorPair(path, law, abs(e_qp - e_ref) / abs(e_ref), int(active)))
+    return out
+
+
+def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
+    notes = []
+    pairs = mirror_pairs(rows)
+    diffs = [(f"{p.path}/{p.law}", p.difference, p.active) for p in pairs if not p.active]
+    bounded = [(f"{p.path}/{p.law}", p.difference, p.active) for p in pairs if p.active]
     if diffs:
         worst = max(d[1] for d in diffs)
         notes.append(
@@ -279,6 +308,23 @@ def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
     return tuple(notes)
 
 
+def warning_summary(rows: Sequence[CompareRow]) -> list[str]:
+    """Return the cells' warnings, one line per cell and kind, with the slack counters."""
+    cells = []
+    for row in rows:
+        if not row.warnings:
+            continue
+        slack, peak = row.value("slack_ticks"), row.value("max_slack")
+        fallback = row.value("fallback_ticks")
+        counters = []
+        if fallback:
+            counters.append(f"fallback ticks {fallback}")
+        if slack is not None and peak:
+            counters.append(f"slack ticks {slack}, max slack {peak:.2g} m/s")
+        cells.append((row.cell.id, row.warnings, ", ".join(counters)))
+    return warning_lines(cells)
+
+
 def row_of(cell: CompareCell, row: Mapping[str, Any]) -> CompareRow:
     """The CompareRow of a runner row (its savings are set later, by :func:`savings_of`)."""
     return CompareRow(
@@ -290,6 +336,7 @@ def row_of(cell: CompareCell, row: Mapping[str, Any]) -> CompareRow:
         saving=None,
         run_dir=row["run"],
         wall_time=float(row["wall_time"]),
+        warnings=tuple(row.get("warnings") or ()),
     )
 
 
