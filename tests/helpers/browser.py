@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import colorsys
 import contextlib
+import ctypes
 import json
 import logging
 import os
@@ -33,6 +34,7 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -86,6 +88,9 @@ CHROMIUM_TIMEOUT = 120.0
 
 #: Most the load stretches :data:`CHROMIUM_TIMEOUT` (load average per core).
 MAX_LOAD_STRETCH = 5.0
+
+#: Linux's prctl option that signals a child when its parent dies.
+PR_SET_PDEATHSIG = 1
 
 #: Chromium runs tried before a time-out fails the capture.
 CHROMIUM_TRIES = 2
@@ -149,10 +154,25 @@ def _remove_profile(folder: str) -> None:
     logger.warning("could not remove Chromium's profile folder %s", folder)
 
 
+def _die_with_parent() -> None:
+    """In the child: ask Linux to kill this process when the test process dies."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
 def _run_once(args: list[str], timeout: float) -> subprocess.CompletedProcess[str] | None:
-    """Run Chromium in its own process group; kill the whole group on a time-out (None)."""
+    """Run Chromium in its own process group; kill the whole group on a time-out (None).
+
+    Chromium also dies with the test process (``PR_SET_PDEATHSIG``): a test run that
+    is killed leaves no browser behind.
+    """
     with subprocess.Popen(
-        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
     ) as proc:
         try:
             out, err = proc.communicate(timeout=timeout)
