@@ -219,8 +219,13 @@ def _vertcat(*parts: Any) -> Any:
 def _constrain(
     opti: Any, ca: Any, x: _Variables, model: ReducedModel, path_fn: Any,
     start: tuple[np.ndarray, float], limits: BoundLimits, settings: BoundSettings,
+    start_velocity: np.ndarray | None = None,
 ) -> Any:  # fmt: skip
-    """Add every constraint of the module docstring; return the cost."""
+    """Add every constraint of the module docstring; return the cost.
+
+    ``start_velocity`` (n,) replaces the start at rest (a window of :mod:`mmqp.plan`
+    that continues the previous one).
+    """
     N = settings.n_intervals
     dt = x.T / N
     q0, s0 = start
@@ -228,7 +233,8 @@ def _constrain(
     pose0 = np.array(robot.base_pose(q0))
     opti.subject_to(x.pose[:, 0] == pose0)
     opti.subject_to(x.q[:, 0] == robot.arm_configuration(q0))
-    opti.subject_to(x.v[:, 0] == 0)
+    v_start = 0 if start_velocity is None else np.asarray(start_velocity, dtype=float)
+    opti.subject_to(x.v[:, 0] == v_start)
     opti.subject_to(x.s[0] == s0)
     opti.subject_to(x.s[N] == s0 + settings.distance)
     opti.subject_to(x.v[:, 1:] == x.v[:, :-1] + dt * x.a)
@@ -316,6 +322,7 @@ def solve_bound(
     settings: BoundSettings,
     warm: Trajectory,
     progress: Callable[[int], None] | None = None,
+    start_velocity: np.ndarray | None = None,
 ) -> BoundSolution:
     """Solve the bound's program by Ipopt from a warm start.
 
@@ -331,6 +338,7 @@ def solve_bound(
         settings: Distance, cap, tolerance, grid and solver settings.
         warm: The warm start, on N + 1 nodes (:func:`mmqp.bound.warm.warm_trajectory`).
         progress: Called with Ipopt's iteration number after every iteration.
+        start_velocity: (n,) the velocity at the start (None: at rest).
 
     Raises:
         MissingCasadiError: CasADi is not installed.
@@ -348,7 +356,7 @@ def solve_bound(
         T=opti.variable(),
     )
     path_fn = _path_function(ca, path, start[1], settings.distance)
-    cost = _constrain(opti, ca, x, model, path_fn, start, limits, settings)
+    cost = _constrain(opti, ca, x, model, path_fn, start, limits, settings, start_velocity)
     T_warm = float(warm.t[-1])
     opti.subject_to(opti.bounded(DURATION_RANGE[0] * T_warm, x.T, DURATION_RANGE[1] * T_warm))
     opti.minimize(cost)

@@ -64,3 +64,9 @@ SECONDARIES.register(
 SECONDARIES.register(
     "none", "mmqp.secondary.objectives:make_none", doc="v0 = 0: the plain minimum-norm law."
 )
+SECONDARIES.register(
+    "planned",
+    "mmqp.plan.track:make_planned_secondary",
+    doc="the whole-path plan's velocity as v0 (mmqp.plan, docs/planner.md; with speed "
+    "law 'planned')",
+)

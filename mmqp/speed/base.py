@@ -62,3 +62,9 @@ SPEED_LAWS.register(
     "(recursive least squares, forgetting), re-planned ahead when it moves "
     "(docs/energy-law.md#online-identification)",
 )
+SPEED_LAWS.register(
+    "planned",
+    "mmqp.plan.track:make_planned_speed",
+    doc="the whole-path plan's timing (mmqp.plan, docs/planner.md); with secondary "
+    "'planned', the plan's velocity as feed-forward under eq. (11)'s feedback",
+)
