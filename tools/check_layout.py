@@ -51,7 +51,17 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundation", ("mmqp._version", "mmqp.errors", "mmqp.checks", "mmqp.registry", "mmqp.files")),
     ("models", ("mmqp.actuators", "mmqp.energy", "mmqp.path", "mmqp.robot")),
     ("plant", ("mmqp.plant",)),
-    ("control", ("mmqp.limits", "mmqp.resolve", "mmqp.speed", "mmqp.secondary", "mmqp.controller")),
+    (
+        "control",
+        (
+            "mmqp.limits",
+            "mmqp.resolve",
+            "mmqp.speed",
+            "mmqp.secondary",
+            "mmqp.plan",
+            "mmqp.controller",
+        ),
+    ),
     ("results", ("mmqp.results",)),
     ("settings", ("mmqp.options", "mmqp.scenario", "mmqp.config", "mmqp.sanity")),
     ("spine", ("mmqp.build", "mmqp.sim")),
@@ -61,7 +71,24 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 
 #: Upward imports allowed inside a function, as (importer, imported) -> why.
+#: Why the planner (mmqp.plan, a control family: the ``planned`` speed law and secondary
+#: are built by the controller's registries) imports the bound's program inside functions.
+_PLAN_SOLVES_THE_BOUND = (
+    "the planner solves the bound's program (mmqp.bound) window by window; it is imported "
+    "only when a plan is made, so the registries stay light"
+)
+
 DECLARED: dict[tuple[str, str], str] = {
+    ("mmqp.plan.windows", "mmqp.bound.problem"): _PLAN_SOLVES_THE_BOUND,
+    ("mmqp.plan.windows", "mmqp.bound.to_run"): _PLAN_SOLVES_THE_BOUND,
+    ("mmqp.plan.windows", "mmqp.scenario"): (
+        "the planner builds its own scenario (the controller's fields at their defaults)"
+    ),
+    ("mmqp.plan.make", "mmqp.bound.compute"): _PLAN_SOLVES_THE_BOUND,
+    ("mmqp.plan.make", "mmqp.bound.warm"): _PLAN_SOLVES_THE_BOUND,
+    ("mmqp.plan.make", "mmqp.build"): (
+        "the planner builds the robot, path and start a scenario names, as a run would"
+    ),
     ("mmqp.speed.energy.ident", "mmqp.build"): (
         "the energy law's identification runs the simulator on the metered plant"
     ),

@@ -62,7 +62,9 @@ def plan_key(sim: Simulation, settings: PlanSettings) -> str:
         "versions": package_versions(_KEY_PACKAGES),
         "urdf": robot.urdf_xml,
         "spec": repr(spec),
-        "path": hashlib.sha256(np.ascontiguousarray(path.points, dtype=float).tobytes()).hexdigest(),
+        "path": hashlib.sha256(
+            np.ascontiguousarray(path.points, dtype=float).tobytes()
+        ).hexdigest(),
         "closed": bool(path.closed),
         "scenario": fields,
         "q0": [float(x).hex() for x in sim.q0],

@@ -220,9 +220,7 @@ def _guess(warm: Run, sim: Simulation, state: _State, length: float, N: int) -> 
     v[0] = state.v
     ss = np.linspace(state.s, state.s + length, N + 1)
     dt = (t1 - t0) / N
-    return Trajectory(
-        t=nodes - t0, pose=pose, q_arm=q_arm, v=v, a=np.diff(v, axis=0) / dt, s=ss
-    )
+    return Trajectory(t=nodes - t0, pose=pose, q_arm=q_arm, v=v, a=np.diff(v, axis=0) / dt, s=ss)
 
 
 def _solve_window(
