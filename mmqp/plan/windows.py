@@ -60,6 +60,9 @@ DEFAULT_OVERLAP = 1.0
 #: controller tracking the plan is held to the fairness rule by the plan itself.
 DEFAULT_PLAN_TOLERANCE = 0.001
 
+#: Length of the window tried again, as a fraction of the window, when one fails [-].
+RETRY_FRACTION = 0.7
+
 #: Default number of intervals per metre of each window (the bound: 20; at 10 the 6 m
 #: ellipse plan costs +0.5 % energy and a fifth of the time, docs/planner.md).
 DEFAULT_INTERVALS_PER_METRE = 10.0
@@ -82,7 +85,7 @@ class PlanSettings:
     overlap: float = DEFAULT_OVERLAP
     tolerance: float = DEFAULT_PLAN_TOLERANCE
     intervals_per_metre: float = DEFAULT_INTERVALS_PER_METRE
-    max_iter: int = 400
+    max_iter: int = 200
     solver_tol: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -300,6 +303,15 @@ def solve_plan(sim: Simulation, model: ReducedModel, warm: Run, settings: PlanSe
         last = remaining <= settings.window + 1e-9
         length = remaining if last else settings.window
         traj, report = _solve_window(sim, model, limits, warm, state, length, settings)
+        if report.status not in CONVERGED_STATUSES and not last:
+            # Another problem, not the same one again: a shorter window from the same state.
+            logger.info("plan: window at %.2f m: %s; retrying shorter", state.s, report.status)
+            length = max(RETRY_FRACTION * settings.window, settings.overlap + 0.1)
+            traj, retry = _solve_window(sim, model, limits, warm, state, length, settings)
+            report = retry._replace(
+                iterations=report.iterations + retry.iterations,
+                solve_time=report.solve_time + retry.solve_time,
+            )
         k = traj.s.shape[0] - 1 if last else _cut(traj, state.s + length - settings.overlap)
         reports.append(report._replace(kept=float(traj.s[k] - state.s)))
         logger.info(
