@@ -122,8 +122,7 @@ def _usable_plan(scenario: Scenario) -> Plan | None:
     plan = plan_for(scenario)
     if plan.converged:
         return plan
-    failed = next((w for w in plan.windows if w.status != plan.status), None)
-    where = plan.windows[-1].s0 if failed is None else failed.s0
+    where = plan.failed_at
     key = (scenario.path, plan.status)
     if key not in _warned:
         _warned.add(key)

@@ -152,6 +152,14 @@ class Plan(NamedTuple):
                 return report.status
         return self.windows[-1].status if self.windows else "empty"
 
+    @property
+    def failed_at(self) -> float:
+        """Progress [m] where the first non-converged window starts (0 if none)."""
+        from ..bound.problem import CONVERGED_STATUSES
+
+        failed = [w.s0 for w in self.windows if w.status not in CONVERGED_STATUSES]
+        return float(failed[0]) if failed else 0.0
+
     def piece(self, i: int) -> Trajectory:
         """The kept part of window i as a :class:`~mmqp.bound.problem.Trajectory` (t from 0)."""
         from ..bound.problem import Trajectory
