@@ -104,7 +104,7 @@ def test_plan_respects_limits_and_tube(plan, sim):
         q = robot.configuration(*plan.pose[k], plan.q_arm[k])
         error = np.linalg.norm(robot.fk(q) - path.sample(plan.s[k]).point)
         # The program's path is a B-spline through samples every 1 cm (µm apart).
-        assert error <= SETTINGS.tolerance + PATH_SPLINE_ERROR
+        assert error <= max(w.tolerance for w in plan.windows) + PATH_SPLINE_ERROR
 
 
 def test_cache_is_hit_then_missed_on_changes(plan, sim, cache_dir, monkeypatch):

@@ -60,6 +60,9 @@ DEFAULT_OVERLAP = 1.0
 #: controller tracking the plan is held to the fairness rule by the plan itself.
 DEFAULT_PLAN_TOLERANCE = 0.001
 
+#: Width of the tube a failed window is tried again in, as a multiple of the tube [-].
+RETRY_TUBE = 2.0
+
 #: Length of the window tried again, as a fraction of the window, when one fails [-].
 RETRY_FRACTION = 0.7
 
@@ -102,7 +105,8 @@ class WindowReport(NamedTuple):
 
     Attributes:
         s0: Progress at its start [m]; length: its length [m]; kept: the length kept [m].
-        status: Ipopt's status; iterations: its iterations; solve_time: wall time [s].
+        status: Ipopt's status; iterations: its iterations (retries included);
+        solve_time: wall time [s]; tolerance: the tube it was solved in [m].
     """
 
     s0: float
@@ -111,6 +115,7 @@ class WindowReport(NamedTuple):
     status: str
     iterations: int
     solve_time: float
+    tolerance: float
 
 
 class Plan(NamedTuple):
@@ -263,9 +268,27 @@ def _solve_window(
     traj = solution.trajectory
     traj = traj._replace(pose=traj.pose + np.array([0.0, 0.0, offset]))
     report = WindowReport(
-        state.s, length, length, solution.status, solution.iterations, solution.solve_time
-    )
+        state.s, length, length, solution.status, solution.iterations, solution.solve_time,
+        settings.tolerance,
+    )  # fmt: skip
     return traj, report
+
+
+def _retries(settings: PlanSettings, length: float, last: bool) -> tuple[PlanSettings, ...]:
+    """The settings a failed window is tried again with, in order.
+
+    First the same window in a tube :data:`RETRY_TUBE` times as wide (measured: the
+    30 m ellipse's window at 16.18 m fails at 1 mm and converges in 68 iterations at
+    2 mm), then, unless it is the last, a window :data:`RETRY_FRACTION` times as long.
+    """
+    wider = dataclasses.replace(settings, tolerance=RETRY_TUBE * settings.tolerance)
+    if last:
+        return (wider,)
+    shorter = max(RETRY_FRACTION * length, settings.overlap + 0.1)
+    return (
+        dataclasses.replace(wider, window=length),
+        dataclasses.replace(settings, window=shorter),
+    )
 
 
 def _cut(traj: Trajectory, s_keep: float) -> int:
@@ -311,14 +334,15 @@ def solve_plan(sim: Simulation, model: ReducedModel, warm: Run, settings: PlanSe
         last = remaining <= settings.window + 1e-9
         length = remaining if last else settings.window
         traj, report = _solve_window(sim, model, limits, warm, state, length, settings)
-        if report.status not in CONVERGED_STATUSES and not last:
-            # Another problem, not the same one again: a shorter window from the same state.
-            logger.info("plan: window at %.2f m: %s; retrying shorter", state.s, report.status)
-            length = max(RETRY_FRACTION * settings.window, settings.overlap + 0.1)
-            traj, retry = _solve_window(sim, model, limits, warm, state, length, settings)
-            report = retry._replace(
-                iterations=report.iterations + retry.iterations,
-                solve_time=report.solve_time + retry.solve_time,
+        for retry in _retries(settings, length, last):
+            if report.status in CONVERGED_STATUSES:
+                break
+            logger.info("plan: window at %.2f m: %s; retrying (%s)", state.s, report.status, retry)
+            length = retry.window if not last else length
+            traj, again = _solve_window(sim, model, limits, warm, state, length, retry)
+            report = again._replace(
+                iterations=report.iterations + again.iterations,
+                solve_time=report.solve_time + again.solve_time,
             )
         k = traj.s.shape[0] - 1 if last else _cut(traj, state.s + length - settings.overlap)
         reports.append(report._replace(kept=float(traj.s[k] - state.s)))
