@@ -38,7 +38,7 @@ __all__ = ["PLAN_CACHE_FORMAT", "PLAN_FIELDS", "plan_key", "read_plan", "write_p
 logger = logging.getLogger(__name__)
 
 #: Version of the entry layout and of the planner's procedure; part of every key.
-PLAN_CACHE_FORMAT = 2
+PLAN_CACHE_FORMAT = 3
 
 #: Sub-folder of the cache folder.
 _PLANS = "plans"

@@ -60,6 +60,10 @@ DEFAULT_OVERLAP = 1.0
 #: controller tracking the plan is held to the fairness rule by the plan itself.
 DEFAULT_PLAN_TOLERANCE = 0.001
 
+#: A window whose start is farther from the path than the tube is solved in a tube this
+#: much wider than the start's distance [m] (the program's B-spline path is µm off).
+START_MARGIN = 2e-5
+
 #: Width of the tube a failed window is tried again in, as a multiple of the tube [-].
 RETRY_TUBE = 2.0
 
@@ -247,18 +251,22 @@ def _solve_window(
     from ..bound.problem import BoundSettings, solve_bound
 
     N = max(4, math.ceil(settings.intervals_per_metre * length))
+    robot = sim.robot
+    x, y, theta = (float(c) for c in state.pose)
+    q0 = robot.configuration(x, y, theta, state.q_arm)
+    # The program holds its start node in the tube too: a start that a wider retry left
+    # outside the tube widens this window's tube to it (else it is infeasible).
+    start_error = float(np.linalg.norm(robot.fk(q0) - sim.path.sample(state.s).point))
+    tolerance = max(settings.tolerance, start_error + START_MARGIN)
     bound_settings = BoundSettings(
         distance=length,
         v_max=sim.scenario.v_max,
-        tolerance=settings.tolerance,
+        tolerance=tolerance,
         intervals=N,
         max_iter=settings.max_iter,
         solver_tol=settings.solver_tol,
     )
     guess = _guess(warm, sim, state, length, N)
-    robot = sim.robot
-    x, y, theta = (float(c) for c in state.pose)
-    q0 = robot.configuration(x, y, theta, state.q_arm)
     wrapped = robot.base_pose(q0)[2]
     offset = theta - wrapped  # the bound starts from the wrapped heading
     guess = guess._replace(pose=guess.pose - np.array([0.0, 0.0, offset]))
@@ -269,7 +277,7 @@ def _solve_window(
     traj = traj._replace(pose=traj.pose + np.array([0.0, 0.0, offset]))
     report = WindowReport(
         state.s, length, length, solution.status, solution.iterations, solution.solve_time,
-        settings.tolerance,
+        tolerance,
     )  # fmt: skip
     return traj, report
 
