@@ -116,7 +116,7 @@ def test_the_wheel_holds_the_library_and_its_data_only(dists):
     assert f"mmqp-{__version__}.dist-info/licenses/LICENSE" in names
     top = {name.split("/")[0] for name in names}
     assert top == {"mmqp", f"mmqp-{__version__}.dist-info"}, top  # viz/ is mmqp.viz
-    for package in ("viz", "benchmarks", "urdf", "speed/energy", "results", "plant"):
+    for package in ("viz", "benchmarks", "urdf", "speed/energy", "results", "plant", "plan"):
         assert f"mmqp/{package}/__init__.py" in names, package
     dev = [n for n in names if DEV_PARTS.search(n) or n.rsplit("/", 1)[-1] in DEV_FILES]
     assert not dev, dev
