@@ -4,7 +4,9 @@ The package's modules, each one idea:
 
 * ``families`` — :class:`Limits`: the velocity, position and acceleration families;
 * ``box`` — :class:`Bounds`, the box lower ≤ v ≤ upper, and :class:`TickLimits`, which fills it;
-* ``kernel`` — the compiled loop of that fill.
+* ``kernel`` — the compiled loop of that fill;
+* ``wheels`` — :class:`WheelRows`, the skid-steer's wheel speeds as general rows on
+  (u, ω) (part of the velocity family).
 
 (``mmqp.bound`` is the optimal-control energy bound, another thing.)
 
@@ -21,6 +23,7 @@ from ..registry import lazy_face
 if TYPE_CHECKING:
     from .box import Bounds, TickLimits
     from .families import DEFAULT_FAMILIES, LIMIT_FAMILIES, Limits, default_accel_limit
+    from .wheels import WheelRows, effective_track, wheel_rows
 
 __all__ = [
     "DEFAULT_FAMILIES",
@@ -28,7 +31,10 @@ __all__ = [
     "Bounds",
     "Limits",
     "TickLimits",
+    "WheelRows",
     "default_accel_limit",
+    "effective_track",
+    "wheel_rows",
 ]
 
 #: Public name -> the submodule that defines it.
@@ -38,7 +44,10 @@ _SOURCES = {
     "Bounds": "box",
     "Limits": "families",
     "TickLimits": "box",
+    "WheelRows": "wheels",
     "default_accel_limit": "families",
+    "effective_track": "wheels",
+    "wheel_rows": "wheels",
 }
 
 __getattr__, __dir__ = lazy_face(__name__, _SOURCES)

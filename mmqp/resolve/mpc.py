@@ -35,9 +35,10 @@ with the end-effector task as a constraint at every step:
   region of a real-time iteration, which keeps one tick's plan from exploiting
   a linearisation the next tick no longer agrees with (without it the energy
   weighting's first moves chatter);
-* bounds over the horizon: the velocity limits on every v_k (k ≥ 1) and the
-  arm's joint ranges on every predicted δs_k (where the bound families are on);
-  the acceleration family only on v_0.
+* bounds over the horizon: the velocity limits on every v_k (k ≥ 1), with the
+  wheels' rim speeds |u_k ± ω_k·B_eff/2| ≤ u_max on every v_k (k ≥ 0,
+  :mod:`mmqp.limits.wheels`), and the arm's joint ranges on every predicted δs_k
+  (where the bound families are on); the acceleration family only on v_0.
 
 The nominal inputs are the previous plan shifted by one tick (read at the new
 steps' start times), rolled out from the measured q; on the first tick, and
@@ -210,14 +211,15 @@ class RecedingHorizon(Resolver):
             )
         self._timed = self.speed != "law" and self.steps > 1
         price = w[0] * self.progress_price / (2.0 * self.speed_loss) if self._timed else None
+        limits = context.limits
+        rows = None if limits is None else limits.wheel_rows(robot)
         self._qp = HorizonQP(
             w, self.dts, 3 + robot.arm_dofs, self.slack_weight, self.settings,
-            self.proximal_weight, price,
+            self.proximal_weight, price, rows,
         )  # fmt: skip
         starts = np.concatenate(([0.0], np.cumsum(self.dts)[:-1]))
         later = np.searchsorted(starts, starts + context.T0 + 1e-12, side="right") - 1
         self._shift = np.minimum(later, self.steps - 1)  # old step read at each new step
-        limits = context.limits
         vel = robot.velocity_limit if limits is not None and limits.velocity else None
         self._vel = np.full(robot.n, INFINITY) if vel is None else np.asarray(vel, dtype=float)
         self._arm_range = (robot.arm_lower, robot.arm_upper)
