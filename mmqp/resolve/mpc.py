@@ -78,6 +78,7 @@ from .mpc_options import (
 )
 from .mpc_qp import INFINITY, HorizonQP, TaskRows
 from .pseudoinverse import PseudoInverse
+from .weights import null_space_target
 
 if TYPE_CHECKING:
     from ..path.path import Path, PathSample
@@ -351,7 +352,8 @@ class RecedingHorizon(Resolver):
         robot, T0 = ctx.robot, ctx.T0
         N, n, ns = self.steps, robot.n, 3 + robot.arm_dofs
         E, r, v0s = np.zeros((N, 3, ns)), np.empty((N, 3)), np.empty((N, n))
-        r[0], v0s[0] = b, v0
+        r[0] = b
+        v0s[0] = v0 if self.weights is None else null_space_target(pred.J[0], v0)
         samples, nu, caps = self._timing(ctx, s_d, sample)
         C = None if caps is None else np.zeros((N, 3, N - 1))
         for k in range(1, N):
@@ -366,6 +368,8 @@ class RecedingHorizon(Resolver):
                 C[k, :, : k - 1] = (gain * sample.tangent)[:, None] * self.dts[1:k]
                 r[k] -= C[k] @ nu[1:]
             v0s[k] = ctx.secondary(robot, pred.configs[k], pred.J[k], sample)
+            if self.weights is not None:  # W prices the task's share (weights.py)
+                v0s[k] = null_space_target(pred.J[k], v0s[k])
         lower, upper = np.empty((N, n)), np.empty((N, n))
         lower[1:], upper[1:] = -self._vel, self._vel
         if bounds is None:

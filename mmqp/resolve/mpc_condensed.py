@@ -83,7 +83,7 @@ def condense(
     p_diag: np.ndarray,
     lo: np.ndarray,
     up: np.ndarray,
-    rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    general: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> CondensedQP:
     """Condense the filled sparse-layout problem onto x (module docstring).
 
@@ -94,7 +94,7 @@ def condense(
         p_diag: (size,) the diagonal cost matrix's diagonal.
         lo: (rows,) lower row bounds.
         up: (rows,) upper row bounds.
-        rows: (G (k, n), lower (k,), upper (k,)): general rows on every step's v_k,
+        general: (G (k, n), lower (k,), upper (k,)): general rows on every step's v_k,
             or None.
     """
     N, n, ns = lay.N, lay.n, lay.ns
@@ -138,8 +138,8 @@ def condense(
     x_lo, x_up = lo[box + cols], up[box + cols]
     upper = np.concatenate((x_up, up[task0], ds_up[bounded] - t_s[bounded]))
     lower = np.concatenate((x_lo, lo[task0], ds_lo[bounded] - t_s[bounded]))
-    if rows is not None:
-        G, g_lo, g_up = rows
+    if general is not None:
+        G, g_lo, g_up = general
         per_step = np.zeros((N * G.shape[0], nx))
         for k in range(N):
             per_step[k * G.shape[0] : (k + 1) * G.shape[0], k * n : (k + 1) * n] = G

@@ -13,6 +13,10 @@ those. daqp takes them as two-sided general rows beside the task's equality rows
 the other backends as their own inequality rows, or G x ≤ h with G stacked over −G.
 
 i.e. P = W (or blkdiag(W, ρ I)), q = −W v0 (or [−W v0, 0]), A = J (or [J, I]).
+With weights, v0 here is the secondary's null-space part (I − J⁺J) v0
+(:func:`mmqp.resolve.weights.null_space_target`): W prices how the task is
+shared, and the secondary keeps eq. (11)'s null-space motion (with W = I the
+two are the same problem on J v = b).
 With W = I, no slack and no active bound the solution is eq. (11),
 J⁺ b + (I − J⁺ J) v0; with W = diag(w) it is the weighted pseudo-inverse
 W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹(b − J v0) + v0 (see :mod:`mmqp.resolve.pseudoinverse`). Where a
@@ -88,6 +92,7 @@ from .base import FALLBACKS, ControllerContext, NoSolutionFound, Resolution, Res
 from .native import DAQP_EXITFLAGS, solve_daqp
 from .natives import solve_native
 from .pseudoinverse import PseudoInverse
+from .weights import null_space_target
 from .workspace import Workspace
 
 if TYPE_CHECKING:
@@ -287,6 +292,8 @@ class WeightedQP(Resolver):
         J, b, v0 = tick_arrays(J, b, v0, bounds)
         m, n = J.shape
         ws = self._spaces.get((n, m, slack)) or self._space(n, m, slack)
+        if self.weights is not None:  # W prices the task's share, not v0's (weights.py)
+            v0 = null_space_target(J, v0)
         np.multiply(ws.neg_w, v0, out=ws.q_v)
         ws.A_v[...] = J  # slice assignment: cheaper than np.copyto at this size
         ws.b_upper[...] = b
