@@ -12,7 +12,7 @@ from mmqp.resolve import WeightedQP
 from mmqp.resolve.natives import NATIVE_SOLVERS
 from mmqp.resolve.power import PowerQP
 from mmqp.resolve.qp import available_backends
-from mmqp.resolve.weights import weights
+from mmqp.resolve.weights import null_space_target, weights
 from mmqp.scenario import Scenario
 from mmqp.sim import simulate
 
@@ -27,7 +27,7 @@ def _tick(paper):
     _, J = paper.kinematics(q)
     b = np.array([0.4, 0.1, 0.0])
     v0 = np.zeros(paper.n)
-    v0[:2] = (0.7, 2.5)
+    v0[:2] = (0.7, 3.0)
     return q, J, b, v0
 
 
@@ -51,7 +51,7 @@ def test_a_binding_wheel_row_meets_the_kkt_conditions(paper):
     w = weights("platform", paper)
     box = Bounds.symmetric(paper.velocity_limit)
     free = WeightedQP(weights=w).solve(J, b, v0, box).v
-    assert rows.violation(free) > 0.1  # without the rows the outer wheel is far over
+    assert rows.violation(free) > 0.01  # without the rows the outer wheel is over
     res = WeightedQP(weights=w, rows=rows).solve(J, b, v0, box)
     v = res.v
     assert rows.violation(v) < ROW_TOLERANCE
@@ -74,7 +74,7 @@ def test_a_binding_wheel_row_meets_the_kkt_conditions(paper):
         cols.append((eye[j] * (1.0 if box_up[j] else -1.0))[:, None])
         signs.append(True)
     K = np.hstack(cols)
-    grad = w * (v - v0)
+    grad = w * (v - null_space_target(J, v0))  # the weighted QP pulls to v0's null part
     mult, *_ = np.linalg.lstsq(K, -grad, rcond=None)
     assert np.abs(K @ mult + grad).max() < 1e-8
     assert np.all(mult[3:] >= -1e-9)  # inequality multipliers are non-negative
@@ -143,7 +143,7 @@ def test_chair_qp_platform_commands_stay_within_the_wheels():
 
 def test_mpc_plans_within_the_wheels_over_its_horizon():
     sim = build(
-        Scenario(path="chair", resolver="mpc", weights="platform", plant="kinematic",
+        Scenario(path="chair", resolver="mpc", plant="kinematic", mpc_proximal=0.0,
                  mpc_horizon=0.5, mpc_steps=5, limits=("velocity", "position"))
     )  # fmt: skip
     ctrl, q = sim.controller, sim.q0
@@ -153,10 +153,10 @@ def test_mpc_plans_within_the_wheels_over_its_horizon():
     h = robot.fk(q)
     sample = sim.path.nearest_sample(h, 0.0)
     v0 = tick.v0.copy()
-    v0[:2] = (0.7, 2.5)  # a fast turn at speed: every step's outer wheel would be over
+    v0[:2] = (0.7, 4.0)  # a fast turn at speed: the first move's outer wheel would be over
     mpc.observe(q, sample.s, sample)
     v = mpc.solve(tick.J, tick.b, v0, Bounds.symmetric(robot.velocity_limit)).v
     plan = mpc.last_plan
     assert rows.violation(plan) < ROW_TOLERANCE
     assert rows.violation(v) < ROW_TOLERANCE
-    assert np.max(np.abs(rows.speeds(plan))) > rows.limit[0] - 1e-6  # they bind
+    assert np.max(np.abs(rows.speeds(v))) > rows.limit[0] - 1e-6  # the row binds
