@@ -14,7 +14,6 @@ import qpsolvers
 import mmqp.resolve.qp as qp_module
 from mmqp.errors import MmqpError, ParameterError
 from mmqp.resolve import Bounds, PseudoInverse, WeightedQP
-from mmqp.resolve.weights import null_space_target
 from mmqp.resolve.qp import (
     DEFAULT_BACKEND,
     DEFAULT_SLACK_WEIGHT,
@@ -23,6 +22,7 @@ from mmqp.resolve.qp import (
     SolverNotFound,
     available_backends,
 )
+from mmqp.resolve.weights import null_space_target
 
 # qpsolvers warns when OSQP or Clarabel report an infeasible problem (the tests make
 # some on purpose) and when the dense problem of build() goes to a sparse backend.

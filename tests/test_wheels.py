@@ -40,14 +40,15 @@ def test_rows_are_the_plants_wheel_speeds(paper):
     v = np.zeros(paper.n)
     v[:2] = (0.5, 1.0)
     left, right = rows.speeds(v)
-    assert left == pytest.approx(0.5 - rows.track / 2) and right == pytest.approx(0.5 + rows.track / 2)
+    assert left == pytest.approx(0.5 - rows.track / 2)
+    assert right == pytest.approx(0.5 + rows.track / 2)
     assert Limits(velocity=False).wheel_rows(paper) is None
     assert Limits().wheel_rows(paper) is not None
 
 
 def test_a_binding_wheel_row_meets_the_kkt_conditions(paper):
     rows = wheel_rows(paper)
-    q, J, b, v0 = _tick(paper)
+    _, J, b, v0 = _tick(paper)
     w = weights("platform", paper)
     box = Bounds.symmetric(paper.velocity_limit)
     free = WeightedQP(weights=w).solve(J, b, v0, box).v
@@ -81,7 +82,7 @@ def test_a_binding_wheel_row_meets_the_kkt_conditions(paper):
 
 
 @pytest.mark.parametrize(
-    "backend,native",
+    ("backend", "native"),
     [(name, True) for name in NATIVE_SOLVERS]
     + [("daqp", False), ("quadprog", False), ("proxqp", False)],
 )
@@ -89,7 +90,7 @@ def test_every_backend_keeps_the_rows_and_agrees_with_daqp(paper, backend, nativ
     if backend not in available_backends():
         pytest.skip(f"{backend} is not installed")
     rows = wheel_rows(paper)
-    q, J, b, v0 = _tick(paper)
+    _, J, b, v0 = _tick(paper)
     w = weights("platform", paper)
     box = Bounds.symmetric(paper.velocity_limit)
     exact = WeightedQP(weights=w, rows=rows).solve(J, b, v0, box).v
