@@ -1,4 +1,4 @@
-"""The tick's limits: boxes on the controlled velocity v = [u, ω, q̇_arm].
+"""The tick's limits: boxes on the controlled velocity v = [u, ω, q̇_arm], and the wheels' rows.
 
 The package's modules, each one idea:
 
