@@ -112,11 +112,9 @@ def test_quick_compare_writes_every_output_and_they_agree_with_the_runs(tmp_path
         assert float(row["saving_vs_pinv"]) == pytest.approx(expected, rel=1e-12, abs=1e-15)
 
     # the QP mirror is the paper's law where no bound is active: the same energy
-    # (with the same speeds: the energy law identifies its model per resolver, its
-    # cache key holds it, and the QP's identification runs keep the wheels' rows)
     agree = 0
     for row in rows:
-        if row["variant"] != "qp" or row["speed_law"] == "energy":
+        if row["variant"] != "qp":
             continue
         ref = next(
             r

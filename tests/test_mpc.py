@@ -222,7 +222,4 @@ def test_energy_weighted_plan_does_not_chatter():
     for resolver in ("qp", "mpc"):
         run = simulate(base.replace(resolver=resolver))
         change[resolver] = np.abs(np.diff(run["v_c"], axis=0)).mean(axis=0)
-    # 5e-3 rad/s a tick absolute: since the weighted QP keeps eq. (11)'s null-space
-    # motion (weights.null_space_target) its wrist barely moves, which alone would
-    # make a relative bound fail on a change of 4e-3 rad/s a tick
-    assert np.all(change["mpc"] <= 2 * change["qp"] + 5e-3)
+    assert np.all(change["mpc"] <= 2 * change["qp"] + 1e-3)

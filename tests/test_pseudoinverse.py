@@ -49,8 +49,7 @@ def test_law_equals_eq_11_printed_form(robot, seed):
 
 
 @given(seed=seeds)
-def test_weighted_law_minimises_the_weighted_distance_to_v0s_null_space_part(robot, seed):
-    """W shares the task; v0 enters through its null-space part (I − J⁺J) v0 (weights.py)."""
+def test_weighted_law_minimises_the_weighted_distance_to_v0(robot, seed):
     rng, J = state(robot, seed)
     b, v0 = rng.normal(size=3), rng.normal(size=robot.n)
     w = rng.uniform(0.5, 5.0, robot.n)
@@ -58,7 +57,6 @@ def test_weighted_law_minimises_the_weighted_distance_to_v0s_null_space_part(rob
     assert np.abs(J @ v - b).max() < 1e-10
     # any other solution v + N z of J v = b costs more
     N = np.eye(robot.n) - np.linalg.pinv(J) @ J
-    v0 = N @ v0
     cost = lambda x: 0.5 * np.sum(w * (x - v0) ** 2)  # noqa: E731
     for _ in range(5):
         other = v + N @ rng.normal(scale=0.1, size=robot.n)

@@ -22,7 +22,6 @@ from mmqp.resolve.qp import (
     SolverNotFound,
     available_backends,
 )
-from mmqp.resolve.weights import null_space_target
 
 # qpsolvers warns when OSQP or Clarabel report an infeasible problem (the tests make
 # some on purpose) and when the dense problem of build() goes to a sparse backend.
@@ -127,7 +126,6 @@ def test_weighted_qp_is_the_weighted_pseudo_inverse(robot, name, kwargs):
     for J, b, v0, _ in inactive_states(robot, WEIGHTED_STATES, 29):
         Winv = 1.0 / w
         JW = J * Winv  # J W⁻¹
-        v0 = null_space_target(J, v0)  # W shares the task; v0 enters by its null part
         expected = Winv * (J.T @ np.linalg.solve(JW @ J.T, b - J @ v0)) + v0
         res = qp.solve(J, b, v0, Bounds.symmetric(np.full(robot.n, 1e3)))
         worst = max(worst, float(np.abs(res.v - expected).max()))
@@ -196,8 +194,6 @@ def test_kkt_conditions_with_active_bounds(robot, name, kwargs, weighted):
     for J, b, v0, bounds in bounded_states(robot, KKT_STATES, 37):
         res = qp.solve(J, b, v0, bounds)
         assert bounds.violation(res.v) <= tol
-        if weighted:  # the weighted QP pulls towards v0's null-space part
-            v0 = null_space_target(J, v0)
         stationarity, primal, wrong_sign, n_active = kkt_residuals(
             w, J, b, v0, bounds, res.v, 10 * tol
         )
@@ -361,7 +357,7 @@ def test_build_returns_the_documented_problem(paper):
     qp = WeightedQP(weights=w)
     p = qp.build(J, b, v0, bounds)
     assert np.array_equal(p.P, np.diag(w))
-    assert np.allclose(p.q, -w * null_space_target(J, v0), rtol=0, atol=0)
+    assert np.allclose(p.q, -w * v0, rtol=0, atol=0)
     assert np.array_equal(p.A, J) and np.array_equal(p.b, b)
     assert np.array_equal(p.lb, bounds.lower) and np.array_equal(p.ub, bounds.upper)
     assert p.G is None and p.h is None
@@ -370,7 +366,7 @@ def test_build_returns_the_documented_problem(paper):
     qp.solve(2 * J, 2 * b, 2 * v0, wider)
     qp.build(3 * J, 3 * b, 3 * v0, wider)
     assert np.array_equal(p.A, J) and np.array_equal(p.b, b)
-    assert np.array_equal(p.q, -w * null_space_target(J, v0))
+    assert np.array_equal(p.q, -w * v0)
     assert np.array_equal(p.lb, bounds.lower) and np.array_equal(p.ub, bounds.upper)
     # solving the built problem with any backend gives the resolver's answer
     v = qp.solve(J, b, v0, bounds).v

@@ -31,7 +31,7 @@ from ..files.provenance import machine, versions
 from ..scenario import Scenario
 from .cell_warnings import warning_lines
 from .compare_bounds import Bound, bound_ratios, match_bound
-from .compare_plan import PAPER_LAW, REFERENCE_VARIANT, CompareCell
+from .compare_plan import REFERENCE_VARIANT, CompareCell
 from .compare_savings import (
     baselines_of,
     fairness_flags,
@@ -305,7 +305,6 @@ def _notes(rows: Sequence[CompareRow]) -> tuple[str, ...]:
             notes.append(f"cell {row.cell.id} failed: {row.error}")
         elif row.value("status_run") not in (None, "completed"):
             notes.append(f"cell {row.cell.id} ended with status {row.value('status_run')}")
-    notes.extend(_lost_paths({(r.cell.path, r.cell.speed_law, r.cell.variant): r for r in rows}))
     return tuple(notes)
 
 
@@ -324,42 +323,6 @@ def warning_summary(rows: Sequence[CompareRow]) -> list[str]:
             counters.append(f"slack ticks {slack}, max slack {peak:.2g} m/s")
         cells.append((row.cell.id, row.warnings, ", ".join(counters)))
     return warning_lines(cells)
-
-
-#: A cell whose max error exceeds this many times its path's paper-law cell's has lost
-#: the path, and the notes say why.
-LOST_PATH_RATIO = 5.0
-
-
-def _lost_paths(by_cell: Mapping[tuple[str, str, str], CompareRow]) -> list[str]:
-    """One note per cell that lost the path (max error > LOST_PATH_RATIO × the paper law's)."""
-    notes = []
-    for (path, _, _), row in by_cell.items():
-        paper = by_cell.get((path, PAPER_LAW, REFERENCE_VARIANT))
-        if paper is None or row is paper or row.status != "completed":
-            continue
-        err, ref = row.value("max_error"), paper.value("max_error")
-        if err is None or not ref or err <= LOST_PATH_RATIO * ref:
-            continue
-        fallback = row.value("fallback_ticks") or 0
-        slack = row.value("slack_ticks") or 0
-        if fallback or slack:
-            why = (
-                f"on {fallback} ticks its QP had no command within its bounds (the arm at its "
-                f"joint ranges, the platform at its wheel speeds) and fell back to the task "
-                f"slack, which cut the task ({slack} ticks with slack)"
-            )
-        else:
-            why = (
-                f"it never left its bounds' feasible set ({row.value('saturated_ticks') or 0} "
-                "ticks with a bound active): its commands lag the path (the plant's loops "
-                "and ground)"
-            )
-        notes.append(
-            f"cell {row.cell.id} loses the path: max error {1e3 * err:.1f} mm, "
-            f"{err / ref:.1f}× the paper law's; {why}"
-        )
-    return notes
 
 
 def row_of(cell: CompareCell, row: Mapping[str, Any]) -> CompareRow:

@@ -11,8 +11,7 @@ compare.json's ``verdict`` object.
 
 A cell **lost the path** (:func:`lost_cells`) when it failed (the reason: its error) or
 its Run ended other than ``completed`` (stalled, interrupted, end of the path: the reason
-says where along the distance it stopped), or its max error is more than
-:data:`~mmqp.experiments.compare_run.LOST_PATH_RATIO` times its path's paper-law cell's.
+says where along the distance it stopped).
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ from typing import Any, NamedTuple
 
 from ..energy.scopes import BUS
 from .compare_plan import PAPER_LAW, REFERENCE_VARIANT
-from .compare_run import LOST_PATH_RATIO, CompareResult, CompareRow, MirrorPair, mirror_pairs
+from .compare_run import CompareResult, CompareRow, MirrorPair, mirror_pairs
 from .compare_savings import (
     FAIR_MAX_RATIO,
     FAIR_RMS_RATIO,
@@ -113,17 +112,7 @@ def row_marks(result: CompareResult) -> dict[str, str]:
 
 
 def lost_cells(result: CompareResult) -> list[tuple[CompareRow, str]]:
-    """Return (row, reason) of every cell that lost its path (the module docstring).
-
-    Besides failed and stopped cells, a cell whose max error is above
-    :data:`~mmqp.experiments.compare_run.LOST_PATH_RATIO` times its path's paper-law
-    cell's lost the path too (the notes say why).
-    """
-    papers = {
-        row.cell.path_name: row
-        for row in result.rows
-        if row.cell.speed_law == PAPER_LAW and row.cell.variant == REFERENCE_VARIANT
-    }
+    """Return (row, reason) of every cell that lost its path (the module docstring)."""
     out = []
     for row in result.rows:
         if row.status != "completed":
@@ -134,12 +123,6 @@ def lost_cells(result: CompareResult) -> list[tuple[CompareRow, str]]:
             done, goal = row.value("distance"), row.cell.scenario.distance
             where = f" at {done:.2f} of {goal:g} m" if done is not None and goal else ""
             out.append((row, f"{status}{where}"))
-            continue
-        paper = papers.get(row.cell.path_name)
-        peak = None if paper is None or paper is row else _ratio(row, paper, "max_error")
-        if peak is not None and peak > LOST_PATH_RATIO:
-            fallback = row.value("fallback_ticks") or 0
-            out.append((row, f"max error {peak:.1f}× the paper law's, {fallback} fallback ticks"))
     return out
 
 

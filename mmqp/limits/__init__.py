@@ -1,12 +1,10 @@
-"""The tick's limits: boxes on the controlled velocity v = [u, ω, q̇_arm], and the wheels' rows.
+"""The tick's limits: boxes on the controlled velocity v = [u, ω, q̇_arm].
 
 The package's modules, each one idea:
 
 * ``families`` — :class:`Limits`: the velocity, position and acceleration families;
 * ``box`` — :class:`Bounds`, the box lower ≤ v ≤ upper, and :class:`TickLimits`, which fills it;
-* ``kernel`` — the compiled loop of that fill;
-* ``wheels`` — :class:`WheelRows`, the skid-steer's wheel speeds as general rows on
-  (u, ω) (part of the velocity family).
+* ``kernel`` — the compiled loop of that fill.
 
 (``mmqp.bound`` is the optimal-control energy bound, another thing.)
 
@@ -23,7 +21,6 @@ from ..registry import lazy_face
 if TYPE_CHECKING:
     from .box import Bounds, TickLimits
     from .families import DEFAULT_FAMILIES, LIMIT_FAMILIES, Limits, default_accel_limit
-    from .wheels import WheelRows, effective_track, wheel_rows
 
 __all__ = [
     "DEFAULT_FAMILIES",
@@ -31,10 +28,7 @@ __all__ = [
     "Bounds",
     "Limits",
     "TickLimits",
-    "WheelRows",
     "default_accel_limit",
-    "effective_track",
-    "wheel_rows",
 ]
 
 #: Public name -> the submodule that defines it.
@@ -44,10 +38,7 @@ _SOURCES = {
     "Bounds": "box",
     "Limits": "families",
     "TickLimits": "box",
-    "WheelRows": "wheels",
     "default_accel_limit": "families",
-    "effective_track": "wheels",
-    "wheel_rows": "wheels",
 }
 
 __getattr__, __dir__ = lazy_face(__name__, _SOURCES)

@@ -7,10 +7,7 @@ velocity
     |v_i| ≤ ``robot.velocity_limit``: u and ω from the wheel speed limit
     (u_max = r·ω_wheel, ω_max = 2 u_max / track), the arm joints from the URDF
     ``<limit velocity=..>`` (the actuator table's no-load speed for the paper's
-    robot). The box on u and ω is only the bounding box of what the wheels allow:
-    the family also bounds each side's rim speed, |u ± ω·B_eff/2| ≤ u_max with the
-    effective track B_eff = χ·B (:mod:`mmqp.limits.wheels`), as two general rows
-    the QP-based resolvers take beside the box (:meth:`Limits.wheel_rows`).
+    robot).
 
 position
     The arm joints must not leave [q_min, q_max] within one tick of length T0:
@@ -79,7 +76,6 @@ from ..checks import check_flag, check_number
 from ..errors import ActuatorError, ParameterError
 from ..resolve.weights import robot_actuators
 from .box import Bounds, TickLimits
-from .wheels import WheelRows, wheel_rows
 
 if TYPE_CHECKING:
     from ..robot.robot import Robot
@@ -272,14 +268,6 @@ class Limits:
             table: Actuator table (None: see :func:`default_accel_limit`).
         """
         return cls(velocity, position, acceleration, default_accel_limit(robot, table))
-
-    def wheel_rows(self, robot: Robot) -> WheelRows | None:
-        """Return the wheel-speed rows of the velocity family, or None (family off, no wheels).
-
-        The rows are constant (they do not depend on q or the tick): a QP-based
-        resolver takes them once, when its controller binds it.
-        """
-        return wheel_rows(robot) if self.velocity else None
 
     def for_tick(self, robot: Robot, T0: float) -> TickLimits:
         """Return these families prepared for ``robot`` at control period T0 (in-place filling).

@@ -35,10 +35,9 @@ with the end-effector task as a constraint at every step:
   region of a real-time iteration, which keeps one tick's plan from exploiting
   a linearisation the next tick no longer agrees with (without it the energy
   weighting's first moves chatter);
-* bounds over the horizon: the velocity limits on every v_k (k ≥ 1), with the
-  wheels' rim speeds |u_k ± ω_k·B_eff/2| ≤ u_max on every v_k (k ≥ 0,
-  :mod:`mmqp.limits.wheels`), and the arm's joint ranges on every predicted δs_k
-  (where the bound families are on); the acceleration family only on v_0.
+* bounds over the horizon: the velocity limits on every v_k (k ≥ 1) and the
+  arm's joint ranges on every predicted δs_k (where the bound families are on);
+  the acceleration family only on v_0.
 
 The nominal inputs are the previous plan shifted by one tick (read at the new
 steps' start times), rolled out from the measured q; on the first tick, and
@@ -78,7 +77,6 @@ from .mpc_options import (
 )
 from .mpc_qp import INFINITY, HorizonQP, TaskRows
 from .pseudoinverse import PseudoInverse
-from .weights import null_space_target
 
 if TYPE_CHECKING:
     from ..path.path import Path, PathSample
@@ -212,15 +210,14 @@ class RecedingHorizon(Resolver):
             )
         self._timed = self.speed != "law" and self.steps > 1
         price = w[0] * self.progress_price / (2.0 * self.speed_loss) if self._timed else None
-        limits = context.limits
-        rows = None if limits is None else limits.wheel_rows(robot)
         self._qp = HorizonQP(
             w, self.dts, 3 + robot.arm_dofs, self.slack_weight, self.settings,
-            self.proximal_weight, price, rows,
+            self.proximal_weight, price,
         )  # fmt: skip
         starts = np.concatenate(([0.0], np.cumsum(self.dts)[:-1]))
         later = np.searchsorted(starts, starts + context.T0 + 1e-12, side="right") - 1
         self._shift = np.minimum(later, self.steps - 1)  # old step read at each new step
+        limits = context.limits
         vel = robot.velocity_limit if limits is not None and limits.velocity else None
         self._vel = np.full(robot.n, INFINITY) if vel is None else np.asarray(vel, dtype=float)
         self._arm_range = (robot.arm_lower, robot.arm_upper)
@@ -352,8 +349,7 @@ class RecedingHorizon(Resolver):
         robot, T0 = ctx.robot, ctx.T0
         N, n, ns = self.steps, robot.n, 3 + robot.arm_dofs
         E, r, v0s = np.zeros((N, 3, ns)), np.empty((N, 3)), np.empty((N, n))
-        r[0] = b
-        v0s[0] = v0 if self.weights is None else null_space_target(pred.J[0], v0)
+        r[0], v0s[0] = b, v0
         samples, nu, caps = self._timing(ctx, s_d, sample)
         C = None if caps is None else np.zeros((N, 3, N - 1))
         for k in range(1, N):
@@ -368,8 +364,6 @@ class RecedingHorizon(Resolver):
                 C[k, :, : k - 1] = (gain * sample.tangent)[:, None] * self.dts[1:k]
                 r[k] -= C[k] @ nu[1:]
             v0s[k] = ctx.secondary(robot, pred.configs[k], pred.J[k], sample)
-            if self.weights is not None:  # W prices the task's share (weights.py)
-                v0s[k] = null_space_target(pred.J[k], v0s[k])
         lower, upper = np.empty((N, n)), np.empty((N, n))
         lower[1:], upper[1:] = -self._vel, self._vel
         if bounds is None:

@@ -9,7 +9,6 @@ A_k δs_k + B_k (v_k − v̄_k)); the later steps' task rows give their slack,
 
     minimise   ½ xᵀ (P_x + T_σᵀ P_σ T_σ) x + (q_x + T_σᵀ P_σ t_σ)ᵀ x
     subject to J_0 v_0 = b,   lb ≤ x ≤ ub,   lδ − t_s ≤ T_s x ≤ uδ − t_s   (finite rows only)
-               −h ≤ G v_k ≤ h   (k = 0 … N − 1: the wheels' rim speeds, with the velocity family)
 
 It is the same problem, not an approximation, and strictly convex: P_x is
 positive on v (the weighting and the proximal pull) and the slack term, of
@@ -47,8 +46,7 @@ class CondensedQP(NamedTuple):
         H: (nx, nx) cost matrix (positive definite).
         f: (nx,) cost vector.
         A: (m, nx) general rows: J_0 on v_0 (the first three), then the
-            predicted-state rows with a finite bound, then the general rows on
-            each step's v_k (the wheels').
+            predicted-state rows with a finite bound.
         upper: (nx + m,) daqp's stacked bounds: the box on x, then the rows'.
         lower: (nx + m,) the same, lower.
         sense: (nx + m,) daqp senses (equality on J_0's rows).
@@ -77,13 +75,7 @@ def _columns(lay: Any) -> np.ndarray:
 
 
 def condense(
-    lay: Any,
-    M: np.ndarray,
-    q: np.ndarray,
-    p_diag: np.ndarray,
-    lo: np.ndarray,
-    up: np.ndarray,
-    general: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    lay: Any, M: np.ndarray, q: np.ndarray, p_diag: np.ndarray, lo: np.ndarray, up: np.ndarray
 ) -> CondensedQP:
     """Condense the filled sparse-layout problem onto x (module docstring).
 
@@ -94,8 +86,6 @@ def condense(
         p_diag: (size,) the diagonal cost matrix's diagonal.
         lo: (rows,) lower row bounds.
         up: (rows,) upper row bounds.
-        general: (G (k, n), lower (k,), upper (k,)): general rows on every step's v_k,
-            or None.
     """
     N, n, ns = lay.N, lay.n, lay.ns
     cols = _columns(lay)
@@ -138,14 +128,6 @@ def condense(
     x_lo, x_up = lo[box + cols], up[box + cols]
     upper = np.concatenate((x_up, up[task0], ds_up[bounded] - t_s[bounded]))
     lower = np.concatenate((x_lo, lo[task0], ds_lo[bounded] - t_s[bounded]))
-    if general is not None:
-        G, g_lo, g_up = general
-        per_step = np.zeros((N * G.shape[0], nx))
-        for k in range(N):
-            per_step[k * G.shape[0] : (k + 1) * G.shape[0], k * n : (k + 1) * n] = G
-        A = np.vstack((A, per_step))
-        upper = np.concatenate((upper, np.tile(g_up, N)))
-        lower = np.concatenate((lower, np.tile(g_lo, N)))
     sense = np.zeros(upper.size, dtype=np.intc)
     sense[nx : nx + 3] = DAQP_EQUALITY
     return CondensedQP(H, f, A, upper, lower, sense, T_s, t_s, T_sig, t_sig)

@@ -10,11 +10,6 @@ Decision variable (N steps, n inputs, ns states, 3 task rows)::
                J_0 v_0 = b                                        (this tick's task, exact)
                J̄_k v_k + E_k δs_k − σ_k − Σ_j C_kj ν_j = r_k      (k = 1 … N−1)
                lb_k ≤ v_k ≤ ub_k,   lδ_k ≤ δs_k ≤ uδ_k,   lν_k ≤ ν_k ≤ uν_k
-               −h ≤ G v_k ≤ h   (the wheels' rim speeds, :mod:`mmqp.limits.wheels`)
-
-The wheel rows are not in this sparse layout's matrix (nor in
-:meth:`HorizonQP.matrices`): they are constant, and the condensed problem
-appends them on every step's v_k.
 
 The progress speeds ν_k and their price π exist only when the resolver chooses
 the timing (``mpc_speed`` other than ``law``); C_kj is then non-zero for
@@ -38,16 +33,13 @@ daqp (:mod:`mmqp.resolve.mpc_condensed`).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse
 
 from .mpc_condensed import condense, expand, solve_condensed
 from .mpc_model import Prediction
-
-if TYPE_CHECKING:
-    from ..limits.wheels import WheelRows
 
 __all__ = ["HORIZON_SETTINGS", "INFINITY", "HorizonQP", "Layout", "TaskRows"]
 
@@ -185,7 +177,6 @@ class HorizonQP:
         proximal_weight: μ ≥ 0 of the pull towards the nominal inputs (N > 1 only).
         speed_price: π, the price of progress [cost per m/s of a one-tick step], or
             None for no progress speeds (the speed law's timing).
-        rows: The wheels' rim-speed rows, bounded on every step's v_k, or None.
     """
 
     def __init__(
@@ -197,10 +188,8 @@ class HorizonQP:
         settings: Mapping[str, Any] | None = None,
         proximal_weight: float = 0.0,
         speed_price: float | None = None,
-        rows: WheelRows | None = None,
     ) -> None:
         n, N = weights.size, dts.size
-        self.rows = None if rows is None else (rows.G, -rows.limit, rows.limit)
         self.layout = lay = Layout.of(N, n, ns, speed_price is not None and N > 1)
         self.settings = {**HORIZON_SETTINGS, **(dict(settings) if settings else {})}
         pattern = scipy.sparse.csc_matrix(_pattern(lay).astype(float))
@@ -273,7 +262,7 @@ class HorizonQP:
         (:mod:`mmqp.resolve.mpc_condensed`); z is given back in this layout.
         """
         lay = self.layout
-        problem = condense(lay, self._dense, self._q, self._p_diag, self._l, self._u, self.rows)
+        problem = condense(lay, self._dense, self._q, self._p_diag, self._l, self._u)
         x, status, self.iterations = solve_condensed(problem, self.settings)
         if x is None:
             return None, status

@@ -4,11 +4,9 @@ The model is set up on the first tick of a :class:`~mmqp.resolve.workspace.Works
 and then only ``update``-d (f, A, bounds; H = P never changes) from the
 workspace's buffers, warm-started from the previous tick's working set unless
 the workspace asks for a reset (after a failure, or every tick with
-``warm_start=False``). Its general rows are the workspace's ``rows``: the task
-rows (equality, sense 5), then the constant two-sided rows G (sense 0). daqp's
-exit flag is reliable: an active-set method solves the KKT system of its final
-working set, so a flag of 1 means J v = b and the bounds hold to
-``primal_tol``; dependent or inconsistent rows give −6 or −1.
+``warm_start=False``). daqp's exit flag is reliable: an active-set method solves
+the KKT system of its final working set, so a flag of 1 means J v = b and the
+bounds hold to ``primal_tol``; dependent or inconsistent rows give −6 or −1.
 """
 
 from __future__ import annotations
@@ -56,14 +54,14 @@ def solve_daqp(ws: Workspace, settings: Mapping[str, Any]) -> tuple[np.ndarray |
     if ws.model is None:
         ws.model = daqp.Model()
         ws.model.settings = {**settings}
-        flag, _ = ws.model.setup(ws.P, ws.q, ws.rows, ws.upper, ws.lower, sense)
+        flag, _ = ws.model.setup(ws.P, ws.q, ws.A, ws.upper, ws.lower, sense)
         if flag < 0:
             ws.model = None
             return None, f"daqp setup exitflag {flag} ({DAQP_EXITFLAGS.get(flag, 'unknown')})"
     elif sense is None:
-        ws.model.update(f=ws.q, A=ws.rows, bupper=ws.upper, blower=ws.lower)
+        ws.model.update(f=ws.q, A=ws.A, bupper=ws.upper, blower=ws.lower)
     else:
-        ws.model.update(f=ws.q, A=ws.rows, bupper=ws.upper, blower=ws.lower, sense=sense)
+        ws.model.update(f=ws.q, A=ws.A, bupper=ws.upper, blower=ws.lower, sense=sense)
     x, _, flag, _ = ws.model.solve()
     if flag <= 0:
         return None, f"daqp exitflag {flag} ({DAQP_EXITFLAGS.get(flag, 'unknown')})"

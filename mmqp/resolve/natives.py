@@ -23,11 +23,6 @@ bounds as inequality rows) or after a failure (the workspace's ``reset``).
 * quadprog: one ``solve_qp`` call a tick (no state to reuse), on the constraint
   matrix of the finite-bound pattern built once.
 
-The workspace's constant general rows G (the wheels' rim speeds) go in as each
-backend takes them: two-sided rows of osqp's stacked matrix, proxqp's and piqp's
-own inequality rows (C / G with lower and upper bounds), and G x ≤ h with G
-stacked over −G for clarabel's non-negative cone and quadprog.
-
 Every native solution except daqp's is checked in full by the resolver (task
 and box to :data:`~mmqp.resolve.qp.FEASIBILITY_TOLERANCE`).
 """
@@ -77,19 +72,13 @@ class NativeSolver(ABC):
         )
 
     def _inequalities(self, ws: Workspace) -> np.ndarray:
-        """Rows G of G x ≤ h: +I, −I for the finite bounds, then the general rows (G; −G)."""
+        """(k, N) rows G of G x ≤ h for the finite bounds: +I for upper, −I for lower."""
         eye = np.eye(ws.N)
-        rows = ws.inequalities()
-        general = np.zeros((0, ws.N)) if rows is None else rows[0]
-        return np.vstack([eye[self.finite_upper], -eye[self.finite_lower], general])
+        return np.vstack([eye[self.finite_upper], -eye[self.finite_lower]])
 
     def _h(self, ws: Workspace) -> np.ndarray:
         N = ws.N
-        rows = ws.inequalities()
-        general = np.zeros(0) if rows is None else rows[1]
-        return np.concatenate(
-            [ws.upper[:N][self.finite_upper], -ws.lower[:N][self.finite_lower], general]
-        )
+        return np.concatenate([ws.upper[:N][self.finite_upper], -ws.lower[:N][self.finite_lower]])
 
 
 class _Osqp(NativeSolver):
@@ -97,12 +86,12 @@ class _Osqp(NativeSolver):
         import osqp
 
         super().__init__(ws, settings)
-        m, k, N = ws.m, ws.k, ws.N
-        pattern = scipy.sparse.csc_matrix(np.vstack([np.ones((m, N)), ws.G, np.eye(N)]))
+        m, N = ws.m, ws.N
+        pattern = scipy.sparse.csc_matrix(np.vstack([np.ones((m, N)), np.eye(N)]))
         self._cols = np.repeat(np.arange(N), np.diff(pattern.indptr))
         self._rows = pattern.indices
-        self._stack = np.vstack([ws.A, ws.G, np.eye(N)])
-        self._l, self._u = np.empty(m + k + N), np.empty(m + k + N)
+        self._stack = np.vstack([ws.A, np.eye(N)])
+        self._l, self._u = np.empty(m + N), np.empty(m + N)
         self._fill(ws)
         pattern.data[:] = self._stack[self._rows, self._cols]
         options = {k: v for k, v in self.settings.items() if k != "raise_error"}
@@ -114,10 +103,9 @@ class _Osqp(NativeSolver):
 
     def _fill(self, ws: Workspace) -> None:
         m, N = ws.m, ws.N
-        e = m + ws.k
         self._stack[:m] = ws.A
-        self._l[:m], self._l[m:e], self._l[e:] = ws.b_lower, ws.g_lower, ws.lower[:N]
-        self._u[:m], self._u[m:e], self._u[e:] = ws.b_upper, ws.g_upper, ws.upper[:N]
+        self._l[:m], self._l[m:] = ws.b_lower, ws.lower[:N]
+        self._u[:m], self._u[m:] = ws.b_upper, ws.upper[:N]
 
     def solve(self, ws: Workspace) -> tuple[np.ndarray | None, str]:
         self._fill(ws)
@@ -135,12 +123,11 @@ class _Proxqp(NativeSolver):
 
         super().__init__(ws, settings)
         self._proxqp = proxqp
-        self._qp = proxqp.dense.QP(ws.N, ws.m, ws.k, True)
+        self._qp = proxqp.dense.QP(ws.N, ws.m, 0, True)
         for key, value in self.settings.items():
             setattr(self._qp.settings, key, value)
         N = ws.N
-        C, lo, up = (ws.G.copy(), ws.g_lower.copy(), ws.g_upper.copy()) if ws.k else (None,) * 3
-        self._qp.init(ws.P, ws.q, ws.A, ws.b_upper, C, lo, up, ws.lower[:N], ws.upper[:N])
+        self._qp.init(ws.P, ws.q, ws.A, ws.b_upper, None, None, None, ws.lower[:N], ws.upper[:N])
         self._solved_once = False
 
     def fits(self, ws: Workspace) -> bool:
@@ -169,10 +156,9 @@ class _Piqp(NativeSolver):
             setattr(self._solver.settings, key, value)
         N = ws.N
         self._A = np.asfortranarray(ws.A)
-        rows = {"G": np.asfortranarray(ws.G), "h_l": ws.g_lower, "h_u": ws.g_upper} if ws.k else {}
         self._solver.setup(
             np.asfortranarray(ws.P), ws.q, self._A, ws.b_upper,
-            x_l=ws.lower[:N], x_u=ws.upper[:N], **rows,
+            x_l=ws.lower[:N], x_u=ws.upper[:N],
         )  # fmt: skip
         self._fresh = True
 

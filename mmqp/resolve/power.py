@@ -24,12 +24,9 @@ until its reach runs out, then the platform cannot turn fast enough), so the def
 :data:`~mmqp.resolve.power_defaults.DEFAULT_V0_WEIGHT` = 1000 keeps v0 as the larger
 term and the power terms move the command within it (docs/qp-power.md).
 
-The bounds are ``qp``'s: the box lb ≤ v ≤ ub and, with the velocity family, the
-wheels' rim speeds |u ± ω·B_eff/2| ≤ u_max as general rows on v
-(:mod:`mmqp.limits.wheels`). Bounding |A v| by the motors' speed limits through
-t⁺, t⁻ ≤ ω_max was tried: on the compare matrix it made 2–7 of 8 cells infeasible
-(the task then needs more than the bounded motors give), so it is not done; the
-rows on v are the same limit for the side motors, without the L1 split's detour.
+The bounds are ``qp``'s box lb ≤ v ≤ ub only. Bounding |A v| by the motors' speed
+limits through t⁺, t⁻ ≤ ω_max was tried: on the compare matrix it made 2–7 of 8 cells
+infeasible (the task then needs more than the bounded motors give), so it is not done.
 
 The L1 terms. With c > 0 at most one of t⁺_i, t⁻_i is non-zero at the optimum (else
 lowering both by their minimum keeps the row and lowers the cost), so
@@ -102,8 +99,6 @@ class PowerWorkspace(Workspace):
         rho: Slack weight ρ.
         turning: Cost matrix entry of ã (2 s).
         delta: Regularisation δ of the auxiliary block.
-        G: (k, nv) general rows on v (the wheels' rim speeds), or None.
-        g_limit: Their lower and upper bounds (with G).
 
     With no L1 rows (K = 0, s = 0) there is no ã and no t: x = [v (, σ)].
 
@@ -124,13 +119,11 @@ class PowerWorkspace(Workspace):
         rho: float,
         turning: float,
         delta: float,
-        G: np.ndarray | None = None,
-        g_limit: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         nv, K = hessian.shape[0], L.shape[0]
         na = 1 if K else 0  # ã exists with the L1 rows (the last one is ω's)
         N = nv + na + 2 * K + (m if slack else 0)
-        super().__init__(np.ones(N), m + K, False, rho, G, g_limit)
+        super().__init__(np.ones(N), m + K, False, rho)
         self.nv, self.K, self.has_slack = nv, K, slack
         self.t_plus = slice(nv + na, nv + na + K)
         self.t_minus = slice(nv + na + K, nv + na + 2 * K)
@@ -149,8 +142,8 @@ class PowerWorkspace(Workspace):
             sig = np.arange(nv + na + 2 * K, N)
             self.P[sig, sig] = rho
             self.A[:m, self.sigma] = np.eye(m)
-        self.upper[N + m : N + m + K] = 0.0
-        self.lower[N + m : N + m + K] = 0.0
+        self.upper[N + m :] = 0.0
+        self.lower[N + m :] = 0.0
         self.lower[nv + na : nv + na + 2 * K] = 0.0  # t⁺, t⁻ ≥ 0; ã and σ stay free
 
         self.q_v = self.q[:nv]
@@ -290,7 +283,6 @@ class PowerQP(WeightedQP):
             self.slack_weight,
             2.0 * self.power_scale,
             self.delta,
-            *self._row_data(),
         )
         self._spaces[(n, m, slack)] = ws
         return ws
@@ -377,8 +369,6 @@ class PowerQP(WeightedQP):
         else:
             gap = np.minimum(v - bounds.lower, bounds.upper - v)
             active = gap <= self.active_tolerance
-        if ws.k:
-            active = self._rows_active(ws, x, active)
         if sigma is not None and status is Status.OK and np.abs(sigma).max() > SLACK_TOLERANCE:
             status = Status.SLACK
         return Resolution(v, active, sigma, time.perf_counter() - t0, status)

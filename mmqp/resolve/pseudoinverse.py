@@ -91,15 +91,7 @@ class PseudoInverse(Resolver):
         self.saturate = bool(saturate)
 
     def project(self, J: np.ndarray, b: np.ndarray, v0: np.ndarray) -> np.ndarray:
-        """Return the unsaturated law v0 + J⁺_W (b − J v0) (n,) for J (m, n), b (m,), v0 (n,).
-
-        With weights, v0 is first its null-space part (I − J⁺J) v0
-        (:func:`mmqp.resolve.weights.null_space_target`), as in the weighted QP.
-        """
-        if self._winv is not None:
-            from .weights import null_space_target
-
-            v0 = null_space_target(J, v0)
+        """Return the unsaturated law v0 + J⁺_W (b − J v0) (n,) for J (m, n), b (m,), v0 (n,)."""
         r = b - J @ v0
         JW = J.T if self._winv is None else J.T * self._winv[:, None]
         A = J @ JW

@@ -3,20 +3,9 @@
 Decision variable x = v (n,), or x = [v, σ] (n + m,) with the slack on::
 
     minimise    ½ (v − v0)ᵀ W (v − v0)  (+ ½ ρ ‖σ‖²)
-    subject to  J v (+ σ) = b,          lb ≤ v ≤ ub,     −h ≤ G v ≤ h
-
-G v ∈ [−h, h] are the wheels' rim speeds of a skid-steer, |u ± ω·B_eff/2| ≤ u_max
-(:mod:`mmqp.limits.wheels`, part of the velocity family): general rows, since
-they couple u and ω. The controller hands them over once (:meth:`WeightedQP.bind`,
-from its limits); a resolver built with ``rows=`` and used on its own applies
-those. daqp takes them as two-sided general rows beside the task's equality rows;
-the other backends as their own inequality rows, or G x ≤ h with G stacked over −G.
+    subject to  J v (+ σ) = b,          lb ≤ v ≤ ub
 
 i.e. P = W (or blkdiag(W, ρ I)), q = −W v0 (or [−W v0, 0]), A = J (or [J, I]).
-With weights, v0 here is the secondary's null-space part (I − J⁺J) v0
-(:func:`mmqp.resolve.weights.null_space_target`): W prices how the task is
-shared, and the secondary keeps eq. (11)'s null-space motion (with W = I the
-two are the same problem on J v = b).
 With W = I, no slack and no active bound the solution is eq. (11),
 J⁺ b + (I − J⁺ J) v0; with W = diag(w) it is the weighted pseudo-inverse
 W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹(b − J v0) + v0 (see :mod:`mmqp.resolve.pseudoinverse`). Where a
@@ -75,7 +64,6 @@ import qpsolvers
 from ..checks import check_choice, check_flag, check_number, reject
 from ..errors import ParameterError
 from ..limits.box import Bounds
-from ..limits.wheels import WheelRows
 from .backends import (
     BACKEND_ALIASES,
     BACKEND_SETTINGS,
@@ -88,11 +76,10 @@ from .backends import (
     resolve_backend,
     solve_with_qpsolvers,
 )
-from .base import FALLBACKS, ControllerContext, NoSolutionFound, Resolution, Resolver, Status
+from .base import FALLBACKS, NoSolutionFound, Resolution, Resolver, Status
 from .native import DAQP_EXITFLAGS, solve_daqp
 from .natives import solve_native
 from .pseudoinverse import PseudoInverse
-from .weights import null_space_target
 from .workspace import Workspace
 
 if TYPE_CHECKING:
@@ -181,8 +168,6 @@ class WeightedQP(Resolver):
         active_tolerance: Distance to a bound within which it is reported active
             (≥ 0) [m/s or rad/s].
         settings: Backend settings, merged over :data:`BACKEND_SETTINGS`.
-        rows: The wheels' rim-speed rows (:class:`~mmqp.limits.wheels.WheelRows`), or
-            None; a controller replaces them with its limits' when it binds the resolver.
 
     Raises:
         SolverNotFound: The backend is not installed (the message names the
@@ -206,7 +191,6 @@ class WeightedQP(Resolver):
         warm_start: bool = True,
         active_tolerance: float = DEFAULT_ACTIVE_TOLERANCE,
         settings: Mapping[str, Any] | None = None,
-        rows: WheelRows | None = None,
     ) -> None:
         weights = self._checked_weights(weights)
         slack_weight = check_number("slack_weight", slack_weight, 0.0, low_open=True)
@@ -238,24 +222,6 @@ class WeightedQP(Resolver):
         }
         self._pinv = PseudoInverse(weights=weights)
         self._spaces: dict[tuple[int, int, bool], Workspace] = {}
-        self.rows: WheelRows | None = rows
-
-    def bind(self, context: ControllerContext) -> None:
-        """Take the wheel-speed rows of the controller's limits (none without ``velocity``)."""
-        limits = context.limits
-        self.set_rows(None if limits is None else limits.wheel_rows(context.robot))
-
-    def set_rows(self, rows: WheelRows | None) -> None:
-        """Replace the general rows on v (the workspaces are built again on the next tick)."""
-        if rows is not self.rows:
-            self.rows = rows
-            self._spaces.clear()
-
-    def _row_data(self) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
-        """The rows G (k, n) and their bounds for a new workspace, or (None, None)."""
-        if self.rows is None:
-            return None, None
-        return self.rows.G, (-self.rows.limit, self.rows.limit)
 
     @staticmethod
     def _checked_weights(weights: np.ndarray | None) -> np.ndarray | None:
@@ -292,8 +258,6 @@ class WeightedQP(Resolver):
         J, b, v0 = tick_arrays(J, b, v0, bounds)
         m, n = J.shape
         ws = self._spaces.get((n, m, slack)) or self._space(n, m, slack)
-        if self.weights is not None:  # W prices the task's share, not v0's (weights.py)
-            v0 = null_space_target(J, v0)
         np.multiply(ws.neg_w, v0, out=ws.q_v)
         ws.A_v[...] = J  # slice assignment: cheaper than np.copyto at this size
         ws.b_upper[...] = b
@@ -318,13 +282,7 @@ class WeightedQP(Resolver):
                 "controlled velocity"
             )
         w = self.weights if self.weights is not None else np.ones(n)
-        G, g_limit = self._row_data()
-        if G is not None and G.shape[1] != n:
-            raise ParameterError(
-                f"J has n = {n} columns but the wheel rows have {G.shape[1]}; give the "
-                "resolver the rows of the robot whose Jacobian it is given"
-            )
-        ws = Workspace(w, m, slack, self.slack_weight, G, g_limit)
+        ws = Workspace(w, m, slack, self.slack_weight)
         self._spaces[(n, m, slack)] = ws
         return ws
 
@@ -453,11 +411,6 @@ class WeightedQP(Resolver):
         box = max(float((ws.lb - v).max()), float((v - ws.ub).max()))
         if not box <= FEASIBILITY_TOLERANCE * math.sqrt(scale):
             return f"inaccurate: bound violated by {box:.3g}"
-        if ws.k:
-            g = ws.G @ x
-            row = max(float((ws.g_lower - g).max()), float((g - ws.g_upper).max()))
-            if not row <= FEASIBILITY_TOLERANCE * math.sqrt(scale):
-                return f"inaccurate: general row violated by {row:.3g}"
         return None
 
     def _resolution(
@@ -481,23 +434,9 @@ class WeightedQP(Resolver):
             np.subtract(bounds.upper, v, out=other)
             np.minimum(gap, other, out=gap)
             active = gap <= self.active_tolerance
-        if ws.k:
-            active = self._rows_active(ws, x, active)
         if sigma is not None and status is Status.OK and np.abs(sigma).max() > SLACK_TOLERANCE:
             status = Status.SLACK
         return Resolution(v, active, sigma, time.perf_counter() - t0, status)
-
-    def _rows_active(self, ws: Workspace, x: np.ndarray, active: np.ndarray) -> np.ndarray:
-        """Flag the variables of a binding general row (u and ω for a wheel) as active."""
-        g = ws.G @ x
-        binding = (g - ws.g_lower <= self.active_tolerance) | (
-            ws.g_upper - g <= self.active_tolerance
-        )
-        if not binding.any():
-            return active
-        active = active.copy()
-        active |= np.any(ws.G[binding, : active.size] != 0.0, axis=0)
-        return active
 
     def _fall_back(
         self,

@@ -52,25 +52,6 @@ costly. :func:`weights` returns the diagonal w (n,) for v = [u, ω, q̇_arm]:
     weighting raises :class:`~mmqp.errors.ActuatorError` naming the joints
     without an actuator (there is no honest default for motors we know
     nothing about; use ``platform`` or pass a table that covers them).
-
-What a weighting weighs: the task's motion, not the secondary's
-    The weighted resolution minimises ½ (v − v0)ᵀ W (v − v0) subject to J v = b.
-    Read as a cost of v − v0 with v0 as the secondary objective gives it, W
-    also reshapes the secondary: v0's own end-effector motion J v0 is cancelled
-    through J⁺_W, i.e. mostly by the cheap components. A posture pull on the arm
-    (v0_arm = K (q_target − q), which moves the end effector) is then cancelled
-    by the arm itself instead of by the platform, and a platform speed target u0
-    ≠ the speed law's v_d is held by the expensive u while the arm takes the
-    difference, sustained. With the energy weighting (w_u = 194, the arm 1–3)
-    the arm's posture error grows until the joints reach their limits and the
-    QP becomes infeasible (the chair's energy-law cell: 8 slack ticks, max error
-    185 mm, 26× the paper law's). The cure, at the root: the weighting prices
-    how the task is shared, and the secondary keeps eq. (11)'s null-space motion.
-    :func:`null_space_target` gives the resolvers v0ₙ = (I − J⁺J) v0, the part of
-    v0 eq. (11) keeps, and they minimise ½ (v − v0ₙ)ᵀ W (v − v0ₙ): the solution
-    is v0ₙ + J⁺_W b, the weighted share of the task plus eq. (11)'s null-space
-    motion (W = I: eq. (11) exactly, with or without bounds, since the two costs
-    then differ by a constant on J v = b).
 """
 
 from __future__ import annotations
@@ -100,7 +81,6 @@ __all__ = [
     "WEIGHTING_NAMES",
     "WeightChoice",
     "energy_coefficient",
-    "null_space_target",
     "robot_actuators",
     "scenario_weights",
     "weights",
@@ -133,22 +113,6 @@ def energy_coefficient(spec: ActuatorSpec) -> float:
     """
     b = spec.viscous_friction
     return b + spec.resistance * (b / spec.k_t) ** 2
-
-
-def null_space_target(J: np.ndarray, v0: np.ndarray) -> np.ndarray:
-    """Return v0ₙ = (I − J⁺J) v0 (n,): the part of v0 eq. (11) keeps (module docstring).
-
-    A weighted resolver pulls towards v0ₙ rather than v0, so its weights share the
-    task between the components and leave the secondary's null-space motion as
-    eq. (11) has it. J (m, n) of full row rank (else the least-squares projector).
-    """
-    JJ = J @ J.T
-    r = J @ v0
-    try:
-        x = np.linalg.solve(JJ, r)
-    except np.linalg.LinAlgError:
-        x = np.linalg.lstsq(JJ, r, rcond=None)[0]
-    return v0 - J.T @ x
 
 
 def robot_actuators(robot: Robot, table: ActuatorTable) -> tuple[ActuatorSpec, ...]:
