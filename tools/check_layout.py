@@ -79,6 +79,7 @@ _PLAN_SOLVES_THE_BOUND = (
 )
 
 DECLARED: dict[tuple[str, str], str] = {
+    ("mmqp.plan.windows", "mmqp.bound.compute"): _PLAN_SOLVES_THE_BOUND,
     ("mmqp.plan.windows", "mmqp.bound.problem"): _PLAN_SOLVES_THE_BOUND,
     ("mmqp.plan.windows", "mmqp.bound.to_run"): _PLAN_SOLVES_THE_BOUND,
     ("mmqp.plan.windows", "mmqp.scenario"): (

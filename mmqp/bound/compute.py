@@ -31,6 +31,7 @@ __all__ = [
     "INFEASIBLE_STATUSES",
     "BoundResult",
     "BoundSolveError",
+    "bound_limits",
     "compute_bound",
     "reduced_model",
 ]
@@ -86,7 +87,8 @@ def reduced_model(sim: Simulation) -> ReducedModel:
     return ReducedModel.build(sim.robot, drive, ground, tracking.meter.model, sim.q0)
 
 
-def _limits(sim: Simulation, model: ReducedModel) -> BoundLimits:
+def bound_limits(sim: Simulation, model: ReducedModel) -> BoundLimits:
+    """The limits the bound (and the planner) respect: the robot's and its motors'."""
     robot = sim.robot
     table = model.energy.table
     return BoundLimits(
@@ -147,7 +149,7 @@ def compute_bound(
     guess = warm_trajectory(warm, sim.robot, N, settings.distance)
     logger.info("bound: %d intervals, tolerance %.3g m; solving with Ipopt", N, settings.tolerance)
     solution = solve_bound(
-        model, sim.path, (sim.q0, 0.0), _limits(sim, model), settings, guess, progress
+        model, sim.path, (sim.q0, 0.0), bound_limits(sim, model), settings, guess, progress
     )
     status = "completed" if solution.success else (
         "interrupted" if solution.status == "interrupted" else "failed"

@@ -185,19 +185,10 @@ class Plan(NamedTuple):
 
 
 def plan_limits(sim: Simulation, model: ReducedModel) -> BoundLimits:
-    """The limits the plan respects: the robot's and its motors' (as the bound's)."""
-    from ..bound.problem import BoundLimits
-    from ..limits.families import default_accel_limit
+    """The limits the plan respects: the bound's (:func:`mmqp.bound.compute.bound_limits`)."""
+    from ..bound.compute import bound_limits
 
-    robot = sim.robot
-    table = model.energy.table
-    return BoundLimits(
-        velocity=np.asarray(robot.velocity_limit, dtype=float),
-        accel=default_accel_limit(robot, table),
-        motor_speed=np.array([spec.speed_limit for spec in table.actuators], dtype=float),
-        arm_lower=np.asarray(robot.arm_lower, dtype=float),
-        arm_upper=np.asarray(robot.arm_upper, dtype=float),
-    )
+    return bound_limits(sim, model)
 
 
 class _State(NamedTuple):
